@@ -1,0 +1,1 @@
+"""proxygrid benchmarks: run from the project root, for example ``python -m benchmarks.solver_step``."""

@@ -1,0 +1,12 @@
+"""proxygrid: physically based elastic deformation of any triangle mesh on a virtual (u,v) proxy grid.
+
+The affected vertices of a mesh are flattened onto a regular (u,v) grid, the dynamic fourth-order PDE
+``b q_uuuu + c q_uuvv + d q_vvvv + rho q_tt + eta q_t = f`` is solved there by finite differences
+(package ``solver``), and the displacements come back to the vertices by barycentric interpolation
+(package ``transfer``). Importing proxygrid loads numpy and scipy only; trimesh loads with meshes,
+pyvista and vtk only when something renders.
+"""
+
+from ._errors import MeshError, ProxygridError, SceneError
+
+__all__ = ["MeshError", "ProxygridError", "SceneError"]

@@ -1,0 +1,34 @@
+"""The dynamic fourth-order PDE on a regular (u,v) grid, by finite differences.
+
+    b q_uuuu + c q_uuvv + d q_vvvv + rho q_tt + eta q_t = f(u, v, t)
+
+Conventions: a grid field is (M, N) or (M, N, k) float64, i along u on axis 0, j along v on axis 1,
+equal spacing h; unknowns are numbered in C order (i * N + j) over the active nodes.
+
+Stencil: second-order central differences (13 points): the five-point fourth difference in u and in
+v, and the nine-point product of second differences for the mixed term, each over h^4.
+
+Boundary: fixed nodes hold q = 0 (the outer ring always, and every node outside the ``active`` mask).
+A one-step reach onto a fixed node reads 0; a two-step reach across a fixed neighbour reads the
+ghost ``q[p] - 2 h s n`` mirrored through it, with s = su0, su1, sv0, sv1 toward -u, +u, -v, +v and
+n the normal: every edge of the active region is clamped, with the given slope across it.
+
+Schemes: backward Euler (default), Newmark average acceleration, and the static solve K q = f.
+
+Only numpy and scipy are imported.
+"""
+
+from ._errors import SolverError
+from .coefficients import Coefficients
+from .operators import Operator, assemble, full_grid_operator
+from .stepper import Stepper, static_solve
+
+__all__ = [
+    "Coefficients",
+    "Operator",
+    "SolverError",
+    "Stepper",
+    "assemble",
+    "full_grid_operator",
+    "static_solve",
+]

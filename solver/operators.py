@@ -1,0 +1,140 @@
+"""The finite-difference operator K of ``b q_uuuu + c q_uuvv + d q_vvvv`` on a masked regular grid.
+
+The operator is built from 1-D sparse pieces combined by Kronecker products on the full M x N grid
+(the five-point fourth difference and the three-point second difference, each assembled directly),
+restricted to the active nodes, then corrected where a two-step reach crosses a fixed neighbour:
+there the stencil reads the ghost ``q[p] - 2 h s n`` mirrored through that neighbour, which adds the
+reach's coefficient to the diagonal and ``2 coef s n / h^3`` to the right-hand side.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import scipy.sparse as sp
+
+from .coefficients import Coefficients
+
+#: The four sides in the order of the slopes (su0, su1, sv0, sv1): (axis, step).
+SIDES = ((0, -1), (0, +1), (1, -1), (1, +1))
+
+
+class Operator(NamedTuple):
+    """The assembled operator on the active nodes.
+
+    Attributes
+    ----------
+    K : (n, n) csr_matrix
+        The stiffness operator over h^4, ghosts folded in: ``K q = f + g``.
+    index : (n,) int
+        Flat (C order, i * N + j) grid index of each unknown.
+    ghosts : (n, 4) bool
+        Whether the node's neighbour toward -u, +u, -v, +v is fixed (a ghost is read there).
+    shape : (M, N)
+    mask : (M, N) bool
+    """
+
+    K: sp.csr_matrix
+    index: np.ndarray
+    ghosts: np.ndarray
+    shape: tuple[int, int]
+    mask: np.ndarray
+
+
+def fourth_difference(n: int) -> sp.csr_matrix:
+    """The 1-D five-point fourth difference [1, -4, 6, -4, 1] on n nodes (no boundary rule)."""
+    return sp.diags([1.0, -4.0, 6.0, -4.0, 1.0], [-2, -1, 0, 1, 2], shape=(n, n), format="csr")
+
+
+def second_difference(n: int) -> sp.csr_matrix:
+    """The 1-D three-point second difference [1, -2, 1] on n nodes (no boundary rule)."""
+    return sp.diags([1.0, -2.0, 1.0], [-1, 0, 1], shape=(n, n), format="csr")
+
+
+def full_grid_operator(shape: tuple[int, int], h: float, coefficients: Coefficients) -> sp.csr_matrix:
+    """``(b D4u + c D2u D2v + d D4v) / h^4`` on every node of the M x N grid, C order."""
+    m, n = shape
+    im, in_ = sp.identity(m, format="csr"), sp.identity(n, format="csr")
+    k = (
+        coefficients.b * sp.kron(fourth_difference(m), in_)
+        + coefficients.c * sp.kron(second_difference(m), second_difference(n))
+        + coefficients.d * sp.kron(im, fourth_difference(n))
+    )
+    return (k / h**4).tocsr()
+
+
+def assemble(
+    shape: tuple[int, int], h: float, coefficients: Coefficients, mask: np.ndarray
+) -> Operator:
+    """Assemble K on the active nodes of ``mask`` with the clamping and ghost rule of DESIGN.md.
+
+    Parameters
+    ----------
+    shape : (M, N)
+    h : float
+        Grid spacing.
+    coefficients : Coefficients
+    mask : (M, N) bool
+        Active nodes; the outer ring must be inactive (checked by the caller).
+
+    Returns
+    -------
+    Operator
+    """
+    m, n = shape
+    index = np.flatnonzero(mask.ravel())
+    count = index.size
+    local = np.full(m * n, -1, dtype=np.int64)
+    local[index] = np.arange(count)
+    k = full_grid_operator(shape, h, coefficients)[index][:, index]
+
+    ii, jj = np.divmod(index, n)
+    ghosts = np.zeros((count, 4), dtype=bool)
+    diag = np.zeros(count)
+    rows, cols, vals = [], [], []
+    for side, (axis, step) in enumerate(SIDES):
+        coef = (coefficients.b if axis == 0 else coefficients.d) / h**4
+        i1 = ii + (step if axis == 0 else 0)
+        j1 = jj + (step if axis == 1 else 0)
+        fixed = ~mask[i1, j1]
+        ghosts[:, side] = fixed
+        diag[fixed] += coef
+        # a two-step reach across a fixed neighbour onto an active node reads the ghost instead
+        i2 = ii + (2 * step if axis == 0 else 0)
+        j2 = jj + (2 * step if axis == 1 else 0)
+        inside = fixed & (i2 >= 0) & (i2 < m) & (j2 >= 0) & (j2 < n)
+        far = np.where(inside, np.clip(i2, 0, m - 1) * n + np.clip(j2, 0, n - 1), 0)
+        far_local = np.where(inside, local[far], -1)
+        hit = far_local >= 0
+        rows.append(np.flatnonzero(hit))
+        cols.append(far_local[hit])
+        vals.append(np.full(int(hit.sum()), -coef))
+    correction = sp.coo_matrix(
+        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(count, count)
+    )
+    k = (k + sp.diags(diag) + correction).tocsr()
+    k.eliminate_zeros()
+    k.sort_indices()
+    return Operator(K=k, index=index, ghosts=ghosts, shape=(m, n), mask=mask)
+
+
+def slope_load(
+    operator: Operator,
+    h: float,
+    coefficients: Coefficients,
+    slopes: np.ndarray,
+    normal: np.ndarray | None,
+    k: int,
+) -> np.ndarray:
+    """The right-hand side g (n, k) that the ghosts' slope terms add: ``K q = f + g``.
+
+    For a fixed neighbour toward side s the ghost is ``q[p] - 2 h s n``, so the node's row gains
+    ``2 coef s n / h^3`` on the right, with coef = b on the u sides and d on the v sides.
+    """
+    g = np.zeros((operator.index.size, k))
+    if normal is None or not np.any(slopes):
+        return g
+    coef = np.array([coefficients.b, coefficients.b, coefficients.d, coefficients.d])
+    weight = operator.ghosts.astype(float) @ (2.0 * coef * slopes / h**3)
+    return weight[:, None] * normal[None, :]

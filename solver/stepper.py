@@ -1,0 +1,352 @@
+"""Time stepping and the static solve on one grid: factor once, step many times."""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from typing import Any, Literal
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from . import _validate as check
+from ._errors import SolverError
+from .coefficients import Coefficients
+from .operators import Operator, assemble, slope_load
+
+Scheme = Literal["euler", "newmark"]
+Backend = Literal["sparse", "dense"]
+SCHEMES = ("euler", "newmark")
+BACKENDS = ("sparse", "dense")
+
+#: How many factorizations (per coefficients and dt) a Stepper keeps for reuse.
+FACTOR_CACHE_SIZE = 8
+
+
+def _mass_and_damping_shift(coefficients: Coefficients, dt: float, scheme: str) -> float:
+    """The diagonal that the scheme adds to K: rho/dt^2 + eta/dt (euler), 4 rho/dt^2 + 2 eta/dt."""
+    rho, eta = coefficients.density, coefficients.damping
+    if scheme == "euler":
+        return rho / dt**2 + eta / dt
+    return 4.0 * rho / dt**2 + 2.0 * eta / dt
+
+
+def _factorize(a: sp.csr_matrix):
+    """A sparse LU of the SPD system matrix, with an ordering suited to symmetric patterns."""
+    return spla.splu(a.tocsc(), permc_spec="MMD_AT_PLUS_A")
+
+
+class Stepper:
+    """March ``b q_uuuu + c q_uuvv + d q_vvvv + rho q_tt + eta q_t = f`` in time on one grid.
+
+    Parameters
+    ----------
+    shape : (M, N) or (M, N, k)
+        Grid nodes along u and v, and optionally the number of components k of q (default: the
+        length of ``normal``, else 3).
+    h : float
+        Grid spacing (a length).
+    coefficients : Coefficients
+    dt : float
+        Time step.
+    scheme : {"euler", "newmark"}
+        Backward Euler exactly as DESIGN.md writes it, or Newmark average acceleration (second
+        order, energy conserving without damping).
+    slopes : (su0, su1, sv0, sv1)
+        Boundary slopes along ``normal`` at the clamped edges toward -u, +u, -v, +v.
+    normal : (k,) float, optional
+        Direction of the slopes; needed when a slope is nonzero.
+    active : (M, N) bool, optional
+        The unknown nodes (None: every inner node).
+    backend : {"sparse", "dense"}
+        "sparse" factorizes once per (coefficients, dt) and reuses the factorization for every step
+        and all k components at once; "dense" rebuilds and solves the dense system at every step (the
+        thesis's way, kept for comparison).
+
+    Notes
+    -----
+    Backward Euler: ``(rho/dt^2 + eta/dt + K) q1 = f + g + (rho/dt^2)(q0 + dt v0) + (eta/dt) q0``,
+    ``v1 = (q1 - q0)/dt``. Newmark (beta = 1/4, gamma = 1/2):
+    ``(4 rho/dt^2 + 2 eta/dt + K) q1 = f + g + rho (4 q0/dt^2 + 4 v0/dt + a0) + eta (2 q0/dt + v0)``,
+    ``v1 = 2 (q1 - q0)/dt - v0``, ``a1 = 2 (v1 - v0)/dt - a0``. g holds the slope terms of the ghosts.
+    With density = damping = 0 every step is the static solve ``K q = f + g``.
+    """
+
+    def __init__(
+        self,
+        shape: Any,
+        h: float,
+        coefficients: Coefficients,
+        dt: float,
+        scheme: Scheme = "euler",
+        slopes: Any = (0, 0, 0, 0),
+        normal: Any = None,
+        active: Any = None,
+        backend: Backend = "sparse",
+    ) -> None:
+        self.shape = check.grid_shape(shape)
+        self.h = check.positive("h", h)
+        if not isinstance(coefficients, Coefficients):
+            raise SolverError(f"coefficients: expected solver.Coefficients, got {type(coefficients)}")
+        self.dt = check.positive("dt", dt)
+        if scheme not in SCHEMES:
+            raise SolverError(f"scheme={scheme!r}: expected one of {SCHEMES}")
+        if backend not in BACKENDS:
+            raise SolverError(f"backend={backend!r}: expected one of {BACKENDS}")
+        shape_t = tuple(shape)
+        if len(shape_t) == 3:
+            self.k = int(shape_t[2])
+        elif normal is not None:
+            self.k = int(np.asarray(normal).size)
+        else:
+            self.k = 3
+        self.slopes, self.normal = check.slopes_and_normal(slopes, normal, self.k)
+        self.mask = check.active_mask(active, self.shape)
+        self.scheme: str = scheme
+        self.backend: str = backend
+        self.coefficients = coefficients
+        self.factorizations = 0
+        self.solves = 0
+        self._factors: OrderedDict[tuple, Any] = OrderedDict()
+        self.operator: Operator = assemble(self.shape, self.h, coefficients, self.mask)
+        self._g = slope_load(self.operator, self.h, coefficients, self.slopes, self.normal, self.k)
+        if backend == "sparse":
+            self._factor()
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+    @property
+    def unknowns(self) -> int:
+        """Number of active nodes."""
+        return int(self.operator.index.size)
+
+    def reset(self) -> None:
+        """Back to rest: q = v = a = 0, time 0. Factorizations are kept."""
+        n = self.unknowns
+        self._q = np.zeros((n, self.k))
+        self._v = np.zeros((n, self.k))
+        self._a = np.zeros((n, self.k))
+        self._time_base = 0.0
+        self._steps_at_base = 0
+        self.steps_taken = 0
+
+    @property
+    def time(self) -> float:
+        """Simulated time since the last reset (exact multiples of dt, no drift from summing)."""
+        return self._time_base + (self.steps_taken - self._steps_at_base) * self.dt
+
+    def _to_grid(self, x: np.ndarray) -> np.ndarray:
+        m, n = self.shape
+        out = np.zeros((m * n, self.k))
+        out[self.operator.index] = x
+        return out.reshape(m, n, self.k)
+
+    def _from_grid(self, field: np.ndarray) -> np.ndarray:
+        m, n = self.shape
+        return field.reshape(m * n, self.k)[self.operator.index]
+
+    @property
+    def displacement(self) -> np.ndarray:
+        """(M, N, k) displacement q, zero on fixed nodes (a copy)."""
+        return self._to_grid(self._q)
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """(M, N, k) velocity q_t, zero on fixed nodes (a copy)."""
+        return self._to_grid(self._v)
+
+    @property
+    def at_rest(self) -> bool:
+        """True when q and v are exactly zero."""
+        return not (self._q.any() or self._v.any())
+
+    def set_state(self, displacement: Any, velocity: Any = None, load: Any = None) -> None:
+        """Start from a given displacement and velocity (values on fixed nodes are ignored).
+
+        For newmark the acceleration is made consistent with the equation under ``load``
+        (default zero): ``rho a = f + g - eta v - K q``.
+        """
+        self._q = self._from_grid(check.field("displacement", displacement, self.shape, self.k))
+        if velocity is None:
+            self._v = np.zeros_like(self._q)
+        else:
+            self._v = self._from_grid(check.field("velocity", velocity, self.shape, self.k))
+        self._a = self._consistent_acceleration(self._load_vector(load))
+
+    def _consistent_acceleration(self, f: np.ndarray) -> np.ndarray:
+        rho = self.coefficients.density
+        if rho == 0:
+            return np.zeros_like(self._q)
+        residual = f + self._g - self.coefficients.damping * self._v - self.operator.K @ self._q
+        return residual / rho
+
+    def energy(self, load: Any = None) -> float:
+        """Total energy h^2 (rho |v|^2 / 2 + q.K q / 2 - q.(f + g)) of the current state."""
+        f = self._load_vector(load)
+        kinetic = 0.5 * self.coefficients.density * float(np.sum(self._v * self._v))
+        potential = 0.5 * float(np.sum(self._q * (self.operator.K @ self._q)))
+        work = float(np.sum(self._q * (f + self._g)))
+        return self.h**2 * (kinetic + potential - work)
+
+    # ------------------------------------------------------------ the system
+    def _system(self, coefficients: Coefficients) -> sp.csr_matrix:
+        shift = _mass_and_damping_shift(coefficients, self.dt, self.scheme)
+        k = self.operator.K
+        if shift == 0:
+            return k
+        return (k + shift * sp.identity(k.shape[0], format="csr")).tocsr()
+
+    def _factor(self):
+        key = (self.coefficients, self.dt, self.scheme)
+        factor = self._factors.get(key)
+        if factor is None:
+            factor = _factorize(self._system(self.coefficients))
+            self.factorizations += 1
+            self._factors[key] = factor
+            while len(self._factors) > FACTOR_CACHE_SIZE:
+                self._factors.popitem(last=False)
+        else:
+            self._factors.move_to_end(key)
+        return factor
+
+    def _factorize_again(self):
+        """Factorize the current system afresh (for benchmarks); the cache is not touched."""
+        return _factorize(self._system(self.coefficients))
+
+    def update(self, coefficients: Coefficients | None = None, dt: float | None = None) -> None:
+        """Change the coefficients or dt, keeping the state; refactorizes only on a new pair."""
+        new_c = self.coefficients if coefficients is None else coefficients
+        if not isinstance(new_c, Coefficients):
+            raise SolverError(f"coefficients: expected solver.Coefficients, got {type(new_c)}")
+        new_dt = self.dt if dt is None else check.positive("dt", dt)
+        if new_c == self.coefficients and new_dt == self.dt:
+            return
+        old_rho = self.coefficients.density
+        stiffness_changed = (new_c.b, new_c.c, new_c.d) != (
+            self.coefficients.b,
+            self.coefficients.c,
+            self.coefficients.d,
+        )
+        self._time_base, self._steps_at_base = self.time, self.steps_taken
+        self.coefficients, self.dt = new_c, new_dt
+        if stiffness_changed:
+            self.operator = assemble(self.shape, self.h, new_c, self.mask)
+            self._g = slope_load(self.operator, self.h, new_c, self.slopes, self.normal, self.k)
+        if old_rho == 0 and new_c.density > 0:
+            self._a = self._consistent_acceleration(np.zeros_like(self._q))
+        if self.backend == "sparse":
+            self._factor()
+
+    def _load_vector(self, load: Any) -> np.ndarray:
+        if load is None:
+            return np.zeros((self.unknowns, self.k))
+        return self._from_grid(check.field("load", load, self.shape, self.k))
+
+    # ----------------------------------------------------------------- steps
+    def step(self, load: Any = None, steps: int = 1) -> np.ndarray:
+        """Advance ``steps`` time steps under a load held over them; return the displacement.
+
+        Parameters
+        ----------
+        load : (M, N, k) or (M, N) float, optional
+            Pressure at every node (fixed nodes ignored); None is no load.
+        steps : int
+            Number of steps of dt.
+
+        Returns
+        -------
+        (M, N, k) float
+            The displacement after the last step.
+        """
+        if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 0:
+            raise SolverError(f"steps={steps!r}: expected an integer >= 0")
+        f = self._load_vector(load) + self._g
+        c, dt = self.coefficients, self.dt
+        rho, eta = c.density, c.damping
+        factor = self._factor() if self.backend == "sparse" else None
+        for _ in range(int(steps)):
+            q0, v0 = self._q, self._v
+            if self.scheme == "euler":
+                rhs = f + (rho / dt**2) * (q0 + dt * v0) + (eta / dt) * q0
+            else:
+                rhs = (
+                    f
+                    + rho * (4.0 / dt**2 * q0 + 4.0 / dt * v0 + self._a)
+                    + eta * (2.0 / dt * q0 + v0)
+                )
+            if factor is not None:
+                q1 = factor.solve(rhs)
+            else:
+                q1 = self._dense_solve(rhs)
+            self.solves += 1
+            if self.scheme == "euler":
+                v1 = (q1 - q0) / dt
+            else:
+                v1 = 2.0 * (q1 - q0) / dt - v0
+                self._a = 2.0 * (v1 - v0) / dt - self._a if rho > 0 else self._a
+            self._q, self._v = q1, v1
+            self.steps_taken += 1
+        return self.displacement
+
+    def _dense_solve(self, rhs: np.ndarray) -> np.ndarray:
+        """The thesis's way: assemble the system afresh and solve it densely."""
+        op = assemble(self.shape, self.h, self.coefficients, self.mask)
+        a = op.K.toarray()
+        a[np.diag_indices_from(a)] += _mass_and_damping_shift(self.coefficients, self.dt, self.scheme)
+        return np.linalg.solve(a, rhs)
+
+
+def static_solve(
+    load: Any,
+    h: float,
+    coefficients: Coefficients,
+    slopes: Any = (0, 0, 0, 0),
+    normal: Any = None,
+    active: Any = None,
+) -> np.ndarray:
+    """The equilibrium ``K q = f`` (t -> infinity) on a regular grid.
+
+    Parameters
+    ----------
+    load : (M, N) or (M, N, k) float
+        Pressure at every node; entries on fixed nodes are ignored.
+    h : float
+        Grid spacing.
+    coefficients : Coefficients
+        Only b, c, d matter here.
+    slopes : (su0, su1, sv0, sv1)
+        Boundary slopes along ``normal`` (DESIGN.md's ghost rule).
+    normal : (k,) float, optional
+        Needed when a slope is nonzero.
+    active : (M, N) bool, optional
+        Unknown nodes (None: every inner node).
+
+    Returns
+    -------
+    ndarray
+        The displacement, the same shape as ``load``, zero on fixed nodes.
+
+    Raises
+    ------
+    SolverError
+        For any bad argument, before any work.
+    """
+    arr = np.asarray(load) if not isinstance(load, np.ndarray) else load
+    if arr.ndim not in (2, 3):
+        raise SolverError(f"load: expected shape (M, N) or (M, N, k), got {np.shape(load)}")
+    shape = check.grid_shape(arr.shape)
+    k = 1 if arr.ndim == 2 else arr.shape[2]
+    field = check.field("load", arr, shape, k)
+    h = check.positive("h", h)
+    if not isinstance(coefficients, Coefficients):
+        raise SolverError(f"coefficients: expected solver.Coefficients, got {type(coefficients)}")
+    s, nv = check.slopes_and_normal(slopes, normal, k)
+    mask = check.active_mask(active, shape)
+    op = assemble(shape, h, coefficients, mask)
+    g = slope_load(op, h, coefficients, s, nv, k)
+    rhs = field.reshape(-1, k)[op.index] + g
+    q = _factorize(op.K).solve(rhs)
+    out = np.zeros((shape[0] * shape[1], k))
+    out[op.index] = q
+    out = out.reshape(shape[0], shape[1], k)
+    return out[:, :, 0] if arr.ndim == 2 else out
