@@ -1,0 +1,208 @@
+"""One call from a mesh to its deformed vertices under static forces (t -> infinity)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+
+from solver import Coefficients, static_solve
+
+from ._errors import ProxygridError
+from .model import Force, ForceState, Material
+from .proxy import Projection, ProxyGrid, RegionKind, build_proxy
+from .region import PreparedMesh, Sphere, select_pieces, vertices_in_spheres
+
+PROJECTIONS = ("conformal", "planar")
+REGIONS = ("sphere", "box")
+
+#: The box region's patch is gathered from the ball around its square, this much wider.
+BOX_BALL_MARGIN = 1.05
+
+
+def check_options(resolution: Any, spacing: Any, projection: Any, region: Any, u_axis: Any) -> np.ndarray | None:
+    """Validate the grid options; return u_axis as an array (or None)."""
+    if spacing is None:
+        if isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer)) or resolution < 5:
+            raise ProxygridError(f"resolution={resolution!r}: expected an integer >= 5 (nodes per side)")
+    else:
+        try:
+            sp_value = float(spacing)
+        except (TypeError, ValueError):
+            raise ProxygridError(f"spacing={spacing!r}: expected a number > 0") from None
+        if not math.isfinite(sp_value) or sp_value <= 0:
+            raise ProxygridError(f"spacing={spacing!r}: expected a number > 0")
+    if projection not in PROJECTIONS:
+        raise ProxygridError(f"projection={projection!r}: expected one of {PROJECTIONS}")
+    if region not in REGIONS:
+        raise ProxygridError(f"region={region!r}: expected one of {REGIONS}")
+    if u_axis is None:
+        return None
+    try:
+        axis = np.asarray(u_axis, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ProxygridError(f"u_axis={u_axis!r}: expected a 3-vector") from None
+    if axis.shape != (3,) or not np.isfinite(axis).all() or not np.any(axis):
+        raise ProxygridError(f"u_axis={u_axis!r}: expected a finite, nonzero 3-vector")
+    return axis
+
+
+def group_forces(states: Sequence[ForceState]) -> list[list[int]]:
+    """Indices of forces grouped so that forces whose deformation spheres overlap share a group."""
+    n = len(states)
+    parent = list(range(n))
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    if n > 1:
+        c = np.array([s.center for s in states])
+        r = np.array([s.deform_radius for s in states])
+        close = np.linalg.norm(c[:, None] - c[None, :], axis=2) < r[:, None] + r[None, :]
+        for i, j in zip(*np.nonzero(np.triu(close, 1))):
+            parent[find(int(i))] = find(int(j))
+    groups: dict[int, list[int]] = {}
+    for i in range(n):
+        groups.setdefault(find(i), []).append(i)
+    return list(groups.values())
+
+
+def region_spheres(states: Sequence[ForceState], region: str) -> list[Sphere]:
+    """The balls that gather a group's patch: the deformation spheres, or the box's circumball."""
+    scale = math.sqrt(2.0) * BOX_BALL_MARGIN if region == "box" else 1.0
+    return [Sphere(np.asarray(s.center, float), scale * s.deform_radius) for s in states]
+
+
+@dataclass
+class DeformReport:
+    """What a deformation did: grids built, pieces skipped and why."""
+
+    grids: list[ProxyGrid] = field(default_factory=list)
+    skipped: list[str] = field(default_factory=list)
+
+
+def proxies_for(
+    prep: PreparedMesh,
+    states: Sequence[ForceState],
+    *,
+    resolution: int | None,
+    spacing: float | None,
+    projection: Projection,
+    region: RegionKind,
+    u_axis: np.ndarray | None,
+    report: DeformReport,
+) -> list[ProxyGrid]:
+    """Every proxy grid that a group of forces needs: one per piece of its region."""
+    inside = vertices_in_spheres(prep, region_spheres(states, region))
+    grids = []
+    for piece in select_pieces(prep, inside):
+        if piece.enclosed and region == "sphere":
+            report.skipped.append(
+                f"a closed piece of {piece.vertices.size} vertices lies wholly inside the sphere: left unmoved"
+            )
+            continue
+        try:
+            grids.append(
+                build_proxy(
+                    prep,
+                    piece,
+                    list(states),
+                    resolution=resolution,
+                    spacing=spacing,
+                    projection=projection,
+                    region=region,
+                    u_axis=u_axis,
+                )
+            )
+        except ProxygridError as err:
+            report.skipped.append(f"a piece of {piece.vertices.size} vertices was not deformed: {err}")
+    return grids
+
+
+def deform(
+    mesh: Any,
+    forces: Sequence[Force],
+    material: Material | None = None,
+    resolution: int = 33,
+    spacing: float | None = None,
+    projection: Projection = "conformal",
+    region: RegionKind = "sphere",
+    u_axis: Any = None,
+    *,
+    frame: float = 1.0,
+    report: DeformReport | None = None,
+) -> np.ndarray:
+    """The static deformation (t -> infinity) of a mesh under forces.
+
+    Parameters
+    ----------
+    mesh : path, Mesh, trimesh.Trimesh, pyvista.PolyData or (vertices, faces)
+    forces : list of Force
+    material : Material, optional
+        Default ``Material()``; only b, c, d and the slopes matter for the static solution.
+    resolution : int
+        Proxy-grid nodes per side (default 33).
+    spacing : float, optional
+        The grid spacing h instead of a resolution.
+    projection : {"conformal", "planar"}
+        The (u,v) flattening of each region: least-squares conformal (default) or the fitted plane.
+    region : {"sphere", "box"}
+        The deformation sphere (default), or the thesis's square on the projection.
+    u_axis : (3,) float, optional
+        The 3D direction whose projection gives the grid's u direction; default the world axis
+        (x, y or z) least aligned with the region's normal.
+    frame : float
+        The frame at which keyframed values are read.
+    report : DeformReport, optional
+        Filled with the grids built and the pieces skipped.
+
+    Returns
+    -------
+    (n, 3) float
+        The deformed vertices, in the input's vertex order.
+    """
+    from .meshio import load_mesh
+    from .prepared import prepared
+
+    m = load_mesh(mesh)
+    axis = check_options(resolution, spacing, projection, region, u_axis)
+    if isinstance(forces, Force):
+        forces = [forces]
+    for i, f in enumerate(forces):
+        if not isinstance(f, Force):
+            raise ProxygridError(f"forces[{i}]: expected a proxygrid.Force, got {type(f).__name__}")
+    material = Material() if material is None else material
+    if not isinstance(material, Material):
+        raise ProxygridError(f"material: expected a proxygrid.Material, got {type(material).__name__}")
+    mat = material.at(frame)
+    c = mat.coefficients
+    static = Coefficients(c.b, c.c, c.d, density=0.0, damping=0.0)
+    report = DeformReport() if report is None else report
+    prep = prepared(m)
+    states = [f.at(frame) for f in forces]
+    states = [s for s in states if s.on]
+    disp = np.zeros_like(prep.vertices)
+    for group in group_forces(states):
+        group_states = [states[i] for i in group]
+        for proxy in proxies_for(
+            prep,
+            group_states,
+            resolution=None if spacing is not None else resolution,
+            spacing=spacing,
+            projection=projection,
+            region=region,
+            u_axis=axis,
+            report=report,
+        ):
+            report.grids.append(proxy)
+            load = proxy.load(group_states)
+            if not load.any() and not any(mat.slopes):
+                continue
+            q = static_solve(load, proxy.h, static, slopes=mat.slopes, normal=proxy.normal, active=proxy.active)
+            disp[proxy.moved] += proxy.W @ q.reshape(-1, 3)
+    return m.vertices + m.unweld(disp)

@@ -1,0 +1,176 @@
+"""Steps 2 to 6 of the pipeline: a piece flattened to (u,v), its proxy grid, active nodes, load and W."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import scipy.sparse as sp
+
+import transfer
+
+from .flatten import flatten
+from .model import ForceState
+from .region import Piece, PreparedMesh
+
+Projection = Literal["conformal", "planar"]
+RegionKind = Literal["sphere", "box"]
+
+#: Relative tolerance (of h) for a lattice vertex sitting on the box's edge to count as inside.
+BOX_EDGE_TOL = 1e-9
+#: A node whose rest position lies within this relative distance of a sphere's surface counts as on
+#: it, so that round-off (which differs between projections) never decides whether it is active.
+SPHERE_EDGE_TOL = 1e-9
+
+
+@dataclass(eq=False)
+class ProxyGrid:
+    """One piece's virtual regular grid, and how it meets the mesh.
+
+    Attributes
+    ----------
+    grid : transfer.Grid
+        Origin, spacing h and shape (M, N) in the piece's (u,v).
+    active : (M, N) bool
+        The unknown nodes.
+    node_rest : (M, N, 3) float
+        Rest position on the surface of each node (NaN where a node lies off the patch).
+    moved : (r,) int
+        Welded indices of the vertices that move.
+    W : (r, M*N) csr_matrix
+        Barycentric map from grid nodes to the moved vertices: d = W Q.
+    normal : (3,) float
+        The region's normal (slopes act along it).
+    method : str
+        The flattening actually used.
+    uv : (p, 2) float
+        The piece's vertices in (u,v).
+    """
+
+    grid: transfer.Grid
+    active: np.ndarray
+    node_rest: np.ndarray
+    moved: np.ndarray
+    W: sp.csr_matrix
+    normal: np.ndarray
+    method: str
+    uv: np.ndarray
+    piece: Piece
+
+    @property
+    def h(self) -> float:
+        return self.grid.h
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.grid.shape
+
+    def load(self, forces: list[ForceState]) -> np.ndarray:
+        """The (M, N, 3) pressure: magnitude times direction on active nodes within a force radius."""
+        m, n = self.grid.shape
+        f = np.zeros((m, n, 3))
+        for s in forces:
+            if s.magnitude == 0:
+                continue
+            dist = np.linalg.norm(self.node_rest - s.center, axis=2)
+            hit = self.active & (dist <= s.force_radius * (1 + SPHERE_EDGE_TOL))  # NaN rest positions compare False
+            f[hit] += s.magnitude * s.direction
+        return f
+
+
+def grid_size(half_width: float, resolution: int | None, spacing: float | None) -> tuple[float, int]:
+    """(h, nodes per side) for a square of half-width ``half_width`` plus one node on every side.
+
+    With ``resolution`` nodes per side, h = 2 W / (resolution - 3). With ``spacing`` h, the node count
+    is odd so that a node sits on the center: 2 ceil(W / h) + 3.
+    """
+    if spacing is not None:
+        h = float(spacing)
+        return h, 2 * int(math.ceil(half_width / h - 1e-9)) + 3
+    return 2.0 * half_width / (resolution - 3), int(resolution)
+
+
+def build_proxy(
+    prep: PreparedMesh,
+    piece: Piece,
+    forces: list[ForceState],
+    *,
+    resolution: int | None = 33,
+    spacing: float | None = None,
+    projection: Projection = "conformal",
+    region: RegionKind = "sphere",
+    u_axis: np.ndarray | None = None,
+) -> ProxyGrid:
+    """Flatten a piece, lay the proxy grid over it, lift the nodes and build W (DESIGN.md steps 2-6).
+
+    Parameters
+    ----------
+    prep : PreparedMesh
+    piece : Piece
+    forces : list of ForceState
+        The forces of the group that owns this piece (their spheres overlap).
+    resolution, spacing : int or None, float or None
+        Nodes per side, or the grid spacing h (spacing wins when given).
+    projection : {"conformal", "planar"}
+    region : {"sphere", "box"}
+    u_axis : (3,) float, optional
+
+    Returns
+    -------
+    ProxyGrid
+    """
+    points = prep.vertices[piece.vertices]
+    centers = np.array([s.center for s in forces])
+    radii = np.array([s.deform_radius for s in forces])
+    anchor = centers.mean(axis=0)
+    fl = flatten(points, piece.faces, center=anchor, method=projection, u_axis=u_axis)
+    uv = fl.uv
+    # each force center's (u,v): that of its nearest piece vertex, shifted by the in-plane offset
+    nearest = np.argmin(
+        np.linalg.norm(points[None, :, :] - centers[:, None, :], axis=2), axis=1
+    ) if len(forces) > 1 else None
+    if region == "box":
+        half = float(radii.max())
+    else:
+        reach = radii
+        if nearest is not None:
+            reach = radii + np.linalg.norm(uv[nearest], axis=1)
+        inside_uv = uv[piece.inside]
+        farthest = float(np.linalg.norm(inside_uv, axis=1).max()) if inside_uv.size else 0.0
+        half = max(float(reach.max()), farthest)
+    h, n = grid_size(half, resolution, spacing)
+    origin = np.full(2, -(n - 1) / 2 * h)
+    grid = transfer.Grid(origin=origin, h=h, shape=(n, n))
+
+    # lift every node to the surface through the piece's own triangles
+    nodes = grid.node_uv().reshape(-1, 2)
+    loc = transfer.locate_points(nodes, uv, fl.faces)
+    rest = np.full((n * n, 3), np.nan)
+    tri = points[fl.faces[loc.face[loc.inside]]]
+    rest[loc.inside] = np.einsum("pk,pkd->pd", loc.bary[loc.inside], tri)
+    rest = rest.reshape(n, n, 3)
+
+    ring = np.zeros((n, n), dtype=bool)
+    ring[1:-1, 1:-1] = True
+    if region == "box":
+        active = ring
+        box = np.abs(uv).max(axis=1) <= half * (1 + BOX_EDGE_TOL) + BOX_EDGE_TOL * h
+        moved_local = np.flatnonzero(box)
+    else:
+        dist = np.linalg.norm(rest[:, :, None, :] - centers[None, None, :, :], axis=3)
+        active = ring & np.any(dist < radii * (1 - SPHERE_EDGE_TOL), axis=2)
+        moved_local = np.flatnonzero(piece.inside)
+    W = transfer.barycentric_matrix(uv[moved_local], grid)
+    return ProxyGrid(
+        grid=grid,
+        active=active,
+        node_rest=rest,
+        moved=piece.vertices[moved_local],
+        W=W,
+        normal=fl.normal,
+        method=fl.method,
+        uv=uv,
+        piece=piece,
+    )

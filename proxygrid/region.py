@@ -1,0 +1,118 @@
+"""Step 1 of the pipeline: the part of a surface inside the deformation spheres, split into pieces.
+
+Works on the welded mesh. A KD-tree ball query finds the vertices inside; the patch is the faces with
+a vertex inside, found through a vertex-to-face incidence matrix built once per mesh; pieces are the
+connected components of the patch. Nothing here passes over the whole mesh per call.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+
+@dataclass(eq=False)
+class PreparedMesh:
+    """What a mesh needs once, however many deformations it sees.
+
+    Attributes
+    ----------
+    vertices : (w, 3) float
+        Welded vertex positions (the rest shape).
+    faces : (m, 3) int
+        Welded triangles.
+    tree : cKDTree
+        Over ``vertices``.
+    incidence : (w, m) csr_matrix
+        Vertex-to-face incidence.
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    tree: cKDTree
+    incidence: sp.csr_matrix
+
+    @classmethod
+    def build(cls, vertices: np.ndarray, faces: np.ndarray, tree: cKDTree | None = None) -> PreparedMesh:
+        w, m = len(vertices), len(faces)
+        rows = faces.ravel()
+        cols = np.repeat(np.arange(m), 3)
+        incidence = sp.csr_matrix((np.ones(rows.size, dtype=np.int8), (rows, cols)), shape=(w, m))
+        return cls(vertices, faces, tree if tree is not None else cKDTree(vertices), incidence)
+
+
+class Sphere(NamedTuple):
+    center: np.ndarray
+    radius: float
+
+
+class Piece(NamedTuple):
+    """One connected piece of the patch.
+
+    Attributes
+    ----------
+    vertices : (p,) int
+        Welded indices of the piece's vertices, ascending (those inside and the ring around them).
+    faces : (f, 3) int
+        Triangles in the piece's local numbering (indices into ``vertices``).
+    inside : (p,) bool
+        Which of the piece's vertices lie inside a sphere.
+    enclosed : bool
+        Every vertex inside: a closed piece with no edge to hold it (left unmoved).
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    inside: np.ndarray
+    enclosed: bool
+
+
+def vertices_in_spheres(prep: PreparedMesh, spheres: list[Sphere]) -> np.ndarray:
+    """Sorted welded indices of the vertices strictly inside any of the spheres."""
+    found = []
+    for s in spheres:
+        idx = np.asarray(prep.tree.query_ball_point(s.center, s.radius), dtype=np.int64)
+        if idx.size:
+            # query_ball_point includes the surface of the ball; the region is the open ball
+            d = np.linalg.norm(prep.vertices[idx] - s.center, axis=1)
+            found.append(idx[d < s.radius])
+    if not found:
+        return np.zeros(0, dtype=np.int64)
+    return np.unique(np.concatenate(found))
+
+
+def select_pieces(prep: PreparedMesh, inside_ids: np.ndarray) -> list[Piece]:
+    """The patch (faces with a vertex in ``inside_ids``) split into connected pieces."""
+    if inside_ids.size == 0:
+        return []
+    face_ids = np.unique(prep.incidence[inside_ids].indices)
+    if face_ids.size == 0:
+        return []
+    faces = prep.faces[face_ids]
+    verts = np.unique(faces.ravel())
+    local = np.searchsorted(verts, faces)
+    p = verts.size
+    edges = np.concatenate([local[:, [0, 1]], local[:, [1, 2]], local[:, [2, 0]]])
+    graph = sp.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(p, p))
+    count, labels = connected_components(graph, directed=False)
+    inside = np.isin(verts, inside_ids, assume_unique=True)
+    face_label = labels[local[:, 0]]
+    # group vertices and faces by label without a Python pass over them
+    v_order = np.argsort(labels, kind="stable")
+    v_bounds = np.searchsorted(labels[v_order], np.arange(count + 1))
+    f_order = np.argsort(face_label, kind="stable")
+    f_bounds = np.searchsorted(face_label[f_order], np.arange(count + 1))
+    pieces = []
+    for k in range(count):
+        vsel = v_order[v_bounds[k] : v_bounds[k + 1]]  # ascending, since the sort is stable
+        fsel = f_order[f_bounds[k] : f_bounds[k + 1]]
+        remap = np.full(p, -1, dtype=np.int64)
+        remap[vsel] = np.arange(vsel.size)
+        ins = inside[vsel]
+        pieces.append(Piece(verts[vsel], remap[local[fsel]], ins, bool(ins.all())))
+    return pieces
