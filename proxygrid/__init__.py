@@ -8,5 +8,19 @@ pyvista and vtk only when something renders.
 """
 
 from ._errors import MeshError, ProxygridError, SceneError
+from .deform import DeformReport, deform
+from .meshio import Mesh, load_mesh, save_mesh
+from .model import Force, Material
 
-__all__ = ["MeshError", "ProxygridError", "SceneError"]
+__all__ = [
+    "DeformReport",
+    "Force",
+    "Material",
+    "Mesh",
+    "MeshError",
+    "ProxygridError",
+    "SceneError",
+    "deform",
+    "load_mesh",
+    "save_mesh",
+]

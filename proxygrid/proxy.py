@@ -92,6 +92,18 @@ def grid_size(half_width: float, resolution: int | None, spacing: float | None) 
     return 2.0 * half_width / (resolution - 3), int(resolution)
 
 
+def box_grid_size(radius: float, resolution: int | None, spacing: float | None) -> tuple[float, int]:
+    """(h, nodes per side) of the box region: the square [-R, R]^2 itself, its border the fixed ring.
+
+    With ``resolution`` n, h = 2 R / (n - 1); with ``spacing`` h, the square grows to the next whole
+    number of steps, 2 ceil(R / h) + 1 nodes, so a node sits on the center.
+    """
+    if spacing is not None:
+        h = float(spacing)
+        return h, 2 * int(math.ceil(radius / h - 1e-9)) + 1
+    return 2.0 * radius / (resolution - 1), int(resolution)
+
+
 def build_proxy(
     prep: PreparedMesh,
     piece: Piece,
@@ -132,7 +144,10 @@ def build_proxy(
         np.linalg.norm(points[None, :, :] - centers[:, None, :], axis=2), axis=1
     ) if len(forces) > 1 else None
     if region == "box":
-        half = float(radii.max())
+        # the thesis's rectangle: the square bounding the disc is the grid, clamped on its border,
+        # so the plate is the same whatever the resolution
+        h, n = box_grid_size(float(radii.max()), resolution, spacing)
+        half = (n - 1) / 2 * h
     else:
         reach = radii
         if nearest is not None:
@@ -140,7 +155,7 @@ def build_proxy(
         inside_uv = uv[piece.inside]
         farthest = float(np.linalg.norm(inside_uv, axis=1).max()) if inside_uv.size else 0.0
         half = max(float(reach.max()), farthest)
-    h, n = grid_size(half, resolution, spacing)
+        h, n = grid_size(half, resolution, spacing)
     origin = np.full(2, -(n - 1) / 2 * h)
     grid = transfer.Grid(origin=origin, h=h, shape=(n, n))
 
@@ -156,7 +171,7 @@ def build_proxy(
     ring[1:-1, 1:-1] = True
     if region == "box":
         active = ring
-        box = np.abs(uv).max(axis=1) <= half * (1 + BOX_EDGE_TOL) + BOX_EDGE_TOL * h
+        box = np.abs(uv).max(axis=1) < half - BOX_EDGE_TOL * h
         moved_local = np.flatnonzero(box)
     else:
         dist = np.linalg.norm(rest[:, :, None, :] - centers[None, None, :, :], axis=3)
