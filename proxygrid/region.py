@@ -87,32 +87,40 @@ def vertices_in_spheres(prep: PreparedMesh, spheres: list[Sphere]) -> np.ndarray
 
 
 def select_pieces(prep: PreparedMesh, inside_ids: np.ndarray) -> list[Piece]:
-    """The patch (faces with a vertex in ``inside_ids``) split into connected pieces."""
+    """The patch (faces with a vertex in ``inside_ids``) split into pieces connected through edges.
+
+    Faces join a piece across edges that exactly two patch faces share, so a non-manifold edge or a
+    vertex where two sheets merely touch separates pieces. A vertex on several pieces moves with the
+    first of them only (its ``inside`` is False in the others), so nothing is moved twice.
+    """
     if inside_ids.size == 0:
         return []
     face_ids = np.unique(prep.incidence[inside_ids].indices)
     if face_ids.size == 0:
         return []
     faces = prep.faces[face_ids]
-    verts = np.unique(faces.ravel())
-    local = np.searchsorted(verts, faces)
-    p = verts.size
-    edges = np.concatenate([local[:, [0, 1]], local[:, [1, 2]], local[:, [2, 0]]])
-    graph = sp.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(p, p))
+    m = len(faces)
+    # faces adjacent through manifold edges
+    e = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
+    owner = np.tile(np.arange(m), 3)
+    _, inverse, counts = np.unique(e, axis=0, return_inverse=True, return_counts=True)
+    inverse = inverse.ravel()
+    two = counts[inverse] == 2
+    order = np.argsort(inverse[two], kind="stable")
+    pairs = owner[two][order].reshape(-1, 2)
+    graph = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(m, m))
     count, labels = connected_components(graph, directed=False)
-    inside = np.isin(verts, inside_ids, assume_unique=True)
-    face_label = labels[local[:, 0]]
-    # group vertices and faces by label without a Python pass over them
-    v_order = np.argsort(labels, kind="stable")
-    v_bounds = np.searchsorted(labels[v_order], np.arange(count + 1))
-    f_order = np.argsort(face_label, kind="stable")
-    f_bounds = np.searchsorted(face_label[f_order], np.arange(count + 1))
+    f_order = np.argsort(labels, kind="stable")
+    f_bounds = np.searchsorted(labels[f_order], np.arange(count + 1))
+    claimed = np.zeros(0, dtype=np.int64)
     pieces = []
     for k in range(count):
-        vsel = v_order[v_bounds[k] : v_bounds[k + 1]]  # ascending, since the sort is stable
-        fsel = f_order[f_bounds[k] : f_bounds[k + 1]]
-        remap = np.full(p, -1, dtype=np.int64)
-        remap[vsel] = np.arange(vsel.size)
-        ins = inside[vsel]
-        pieces.append(Piece(verts[vsel], remap[local[fsel]], ins, bool(ins.all())))
+        pf = faces[f_order[f_bounds[k] : f_bounds[k + 1]]]
+        verts = np.unique(pf.ravel())
+        inside = np.isin(verts, inside_ids, assume_unique=True)
+        enclosed = bool(inside.all())
+        if claimed.size:
+            inside &= ~np.isin(verts, claimed, assume_unique=True)
+        claimed = np.union1d(claimed, verts[inside])
+        pieces.append(Piece(verts, np.searchsorted(verts, pf), inside, enclosed))
     return pieces
