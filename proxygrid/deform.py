@@ -84,6 +84,8 @@ class DeformReport:
 
     grids: list[ProxyGrid] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)
+    #: welded indices of vertices inside a region that were left unmoved (closed or failed pieces)
+    unmoved: list[np.ndarray] = field(default_factory=list)
 
 
 def proxies_for(
@@ -105,6 +107,7 @@ def proxies_for(
             report.skipped.append(
                 f"a closed piece of {piece.vertices.size} vertices lies wholly inside the sphere: left unmoved"
             )
+            report.unmoved.append(piece.vertices[piece.inside])
             continue
         try:
             grids.append(
@@ -121,6 +124,7 @@ def proxies_for(
             )
         except ProxygridError as err:
             report.skipped.append(f"a piece of {piece.vertices.size} vertices was not deformed: {err}")
+            report.unmoved.append(piece.vertices[piece.inside])
     return grids
 
 

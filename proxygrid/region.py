@@ -112,15 +112,18 @@ def select_pieces(prep: PreparedMesh, inside_ids: np.ndarray) -> list[Piece]:
     count, labels = connected_components(graph, directed=False)
     f_order = np.argsort(labels, kind="stable")
     f_bounds = np.searchsorted(labels[f_order], np.arange(count + 1))
+    # larger pieces first, so a vertex shared with a sliver moves with the larger piece
+    sizes = np.diff(f_bounds)
     claimed = np.zeros(0, dtype=np.int64)
     pieces = []
-    for k in range(count):
+    for k in np.argsort(-sizes, kind="stable"):
         pf = faces[f_order[f_bounds[k] : f_bounds[k + 1]]]
         verts = np.unique(pf.ravel())
         inside = np.isin(verts, inside_ids, assume_unique=True)
         enclosed = bool(inside.all())
-        if claimed.size:
-            inside &= ~np.isin(verts, claimed, assume_unique=True)
-        claimed = np.union1d(claimed, verts[inside])
+        if not enclosed:
+            if claimed.size:
+                inside &= ~np.isin(verts, claimed, assume_unique=True)
+            claimed = np.union1d(claimed, verts[inside])
         pieces.append(Piece(verts, np.searchsorted(verts, pf), inside, enclosed))
     return pieces

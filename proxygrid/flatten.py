@@ -1,0 +1,747 @@
+"""Flatten a surface patch to (u, v): a conformal or planar map, placed and turned.
+
+Step 2 of "from mesh to grid and back": each connected piece of the deformed patch gets (u, v)
+coordinates so that the PDE can be solved on a regular proxy grid.
+
+Conventions: vertices (n, 3) float64, faces (m, 3) int64 vertex indices, uv (n, 2) float64.
+Only the vertices that faces use are mapped; the others get NaN. (u, v) are lengths: the
+conformal map is scaled so that its total area equals the 3D area, and the planar projection is
+an orthogonal projection (lengths in the plane kept). A map preserves orientation when the signed
+uv area of every face, wound as given, is positive (counter-clockwise in (u, v)).
+"""
+
+from typing import Literal, NamedTuple
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse import csgraph
+from scipy.sparse.linalg import splu
+
+from ._errors import ProxygridError
+from .tutte import mean_value_embedding
+
+__all__ = [
+    "AXIS_TOL",
+    "DEGENERATE_TOL",
+    "FLIP_TOL",
+    "NORMAL_TOL",
+    "Flattening",
+    "flatten",
+    "flipped_faces",
+    "lscm",
+    "orient_faces",
+    "planar",
+]
+
+#: A face is flipped when its signed uv area is <= FLIP_TOL times the mean absolute uv area.
+FLIP_TOL = 1e-10
+#: A face is degenerate in 3D when its area is <= DEGENERATE_TOL times the mean face area: it
+#: carries no weight in the conformal energy and never counts as a fold.
+DEGENERATE_TOL = 1e-12
+#: u_axis is unusable when its tangent part at the center is shorter than AXIS_TOL times its length.
+AXIS_TOL = 1e-6
+#: The area-weighted mean normal is unusable (a closed or tube-like patch) when the length of the
+#: summed area vectors is <= NORMAL_TOL times the total area; the fitted plane's normal is used.
+NORMAL_TOL = 1e-6
+
+Method = Literal["conformal", "planar"]
+_METHODS = ("conformal", "planar")
+
+
+class Flattening(NamedTuple):
+    """A flattened patch, placed and turned.
+
+    Attributes
+    ----------
+    uv : (n, 2) float
+        (u, v) of every vertex; NaN for vertices no face uses. The center maps to (0, 0).
+    faces : (m, 3) int
+        The faces with consistent winding (see `orient_faces`), in the input order.
+    normal : (3,) float
+        Unit area-weighted mean normal of the patch, following the winding of `faces`.
+    u_dir, v_dir : (3,) float
+        Unit 3D directions of +u and +v at the center.
+    flipped : (m,) bool
+        Faces whose signed uv area is not positive (see `flipped_faces`); only faces degenerate
+        in 3D can be flipped in a returned flattening.
+    method : {"conformal", "planar"}
+        The map actually used (the other one when the requested one folds).
+    anchor : (3,) float
+        The point of the patch closest to the center: the point that maps to (0, 0).
+    anchor_face : int
+        The face that holds `anchor`.
+    """
+
+    uv: np.ndarray
+    faces: np.ndarray
+    normal: np.ndarray
+    u_dir: np.ndarray
+    v_dir: np.ndarray
+    flipped: np.ndarray
+    method: Method
+    anchor: np.ndarray
+    anchor_face: int
+
+
+# --------------------------------------------------------------------------- validation
+
+
+def _as_vertices(vertices) -> np.ndarray:
+    try:
+        v = np.asarray(vertices, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ProxygridError(
+            f"vertices: expected an (n, 3) float array, got {type(vertices).__name__}"
+        ) from exc
+    if v.ndim != 2 or v.shape[1] != 3:
+        raise ProxygridError(f"vertices: expected shape (n, 3), got {v.shape}")
+    bad = ~np.isfinite(v).all(axis=1)
+    if bad.any():
+        raise ProxygridError(
+            f"vertices: expected finite coordinates, got NaN or inf in {int(bad.sum())} "
+            f"vertices (first: vertex {int(np.flatnonzero(bad)[0])})"
+        )
+    return v
+
+
+def _as_faces(faces, n_vertices: int | None) -> np.ndarray:
+    f = np.asarray(faces)
+    if f.size == 0:
+        raise ProxygridError("faces: expected at least 1 face, got 0")
+    if f.ndim != 2 or f.shape[1] != 3:
+        raise ProxygridError(f"faces: expected shape (m, 3), got {f.shape}")
+    if not np.issubdtype(f.dtype, np.integer):
+        raise ProxygridError(f"faces: expected integer vertex indices, got dtype {f.dtype}")
+    f = f.astype(np.int64, copy=False)
+    lo, hi = int(f.min()), int(f.max())
+    if lo < 0 or (n_vertices is not None and hi >= n_vertices):
+        bound = "a non-negative index" if n_vertices is None else f"[0, {n_vertices})"
+        raise ProxygridError(
+            f"faces: expected vertex indices in {bound}, got indices in [{lo}, {hi}]"
+        )
+    rep = (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 2] == f[:, 0])
+    if rep.any():
+        k = int(np.flatnonzero(rep)[0])
+        raise ProxygridError(
+            f"faces: expected three distinct vertices per face, got {int(rep.sum())} faces "
+            f"repeating a vertex (first: face {k} = {f[k].tolist()}); drop them first"
+        )
+    return f
+
+
+def _as_point(x, name: str) -> np.ndarray:
+    try:
+        p = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ProxygridError(f"{name}: expected a (3,) float vector, got {x!r}") from exc
+    if p.shape != (3,) or not np.isfinite(p).all():
+        raise ProxygridError(f"{name}: expected a finite (3,) vector, got {np.asarray(x)!r}")
+    return p
+
+
+# --------------------------------------------------------------------------- topology
+
+
+class _Adjacency(NamedTuple):
+    f1: np.ndarray  # (p,) faces of each pair of consecutive half-edges on one edge
+    f2: np.ndarray
+    same: np.ndarray  # (p,) bool: the two faces traverse the edge in the same direction
+    manifold: np.ndarray  # (p,) bool: the edge has exactly two faces
+    n_nonmanifold: int  # edges with three faces or more
+
+
+def _adjacency(faces: np.ndarray) -> _Adjacency:
+    """Face pairs sharing an edge, from the sorted undirected edge keys."""
+    a = faces.ravel()
+    b = faces[:, [1, 2, 0]].ravel()  # half-edge 3 f + j runs faces[f, j] -> faces[f, j + 1]
+    n = int(faces.max()) + 1
+    key = np.minimum(a, b) * n + np.maximum(a, b)
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    fwd = (a < b)[order]
+    new = np.empty(len(ks), dtype=bool)
+    new[0] = True
+    np.not_equal(ks[1:], ks[:-1], out=new[1:])
+    starts = np.flatnonzero(new)
+    sizes = np.diff(np.append(starts, len(ks)))
+    size_of = np.repeat(sizes, sizes)
+    idx = np.flatnonzero(~new[1:])  # half-edge idx and idx + 1 lie on the same edge
+    face_of = order // 3
+    return _Adjacency(
+        f1=face_of[idx],
+        f2=face_of[idx + 1],
+        same=fwd[idx] == fwd[idx + 1],
+        manifold=size_of[idx] == 2,
+        n_nonmanifold=int(np.count_nonzero(sizes > 2)),
+    )
+
+
+class _Orientation(NamedTuple):
+    faces: np.ndarray
+    consistent: bool
+    n_pieces: int
+    n_nonmanifold: int
+
+
+def _orient(faces: np.ndarray) -> _Orientation:
+    m = len(faces)
+    adj = _adjacency(faces)
+    f1, f2, same = adj.f1[adj.manifold], adj.f2[adj.manifold], adj.same[adj.manifold]
+
+    # One entry per pair of faces (two faces may share more than one edge).
+    root = m  # a virtual root joined to the lowest face of each piece
+    pair = np.minimum(f1, f2) * (m + 1) + np.maximum(f1, f2)
+    upair, first = np.unique(pair, return_index=True)
+    usame = same[first]
+    lo, hi = upair // (m + 1), upair % (m + 1)
+    graph = sp.csr_matrix((np.ones(len(upair)), (lo, hi)), shape=(m, m))
+    n_pieces, labels = csgraph.connected_components(graph, directed=False)
+    _, roots = np.unique(labels, return_index=True)
+
+    rows = np.concatenate([lo, np.full(n_pieces, root)])
+    cols = np.concatenate([hi, roots])
+    tree = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(m + 1, m + 1))
+    _, pred = csgraph.breadth_first_order(tree, root, directed=False, return_predecessors=True)
+    ptr = pred.astype(np.int64)
+    ptr[root] = root
+
+    # Flip of each face relative to its BFS parent, then accumulated up to the root by pointer
+    # jumping: acc[i] is the XOR of the relative flips on the path from i up to ptr[i].
+    acc = np.zeros(m + 1, dtype=bool)
+    child = np.flatnonzero(ptr[:m] != root)
+    parent = ptr[child]
+    query = np.minimum(child, parent) * (m + 1) + np.maximum(child, parent)
+    acc[child] = usame[np.searchsorted(upair, query)]
+    while not np.all(ptr == root):
+        acc ^= acc[ptr]
+        ptr = ptr[ptr]
+    flip = acc[:m]
+
+    # Keep the winding of the majority of each piece's faces (ties: the lowest face's winding).
+    n_flip = np.bincount(labels, weights=flip, minlength=n_pieces)
+    size = np.bincount(labels, minlength=n_pieces)
+    flip ^= (2 * n_flip > size)[labels]
+
+    consistent = not np.any(same ^ flip[f1] ^ flip[f2])
+    out = faces.copy()
+    out[flip] = out[flip][:, [0, 2, 1]]
+    return _Orientation(out, bool(consistent), int(n_pieces), adj.n_nonmanifold)
+
+
+def orient_faces(faces) -> tuple[np.ndarray, bool]:
+    """Make the winding consistent over each connected piece.
+
+    Faces sharing an edge are made to traverse it in opposite directions, by propagating the
+    orientation along a breadth-first tree of the face adjacency. Each piece (faces connected
+    through edges with exactly two faces) keeps the winding of the majority of its faces; on a
+    tie, that of its lowest-index face. A flipped face (a, b, c) becomes (a, c, b).
+
+    Parameters
+    ----------
+    faces : (m, 3) int
+        Vertex indices of the triangles.
+
+    Returns
+    -------
+    faces_oriented : (m, 3) int64
+        The faces, re-wound where needed, in the same order.
+    consistent : bool
+        Whether every edge with two faces is traversed in opposite directions. False for a
+        non-orientable piece (a Möbius strip), whose faces are then returned as a best effort.
+        Edges with three faces or more (non-manifold) neither join pieces nor enter this check.
+
+    Raises
+    ------
+    ProxygridError
+        If faces is not an (m, 3) integer array with m >= 1, non-negative indices and three
+        distinct vertices per face.
+    """
+    f = _as_faces(faces, None)
+    o = _orient(f)
+    return o.faces, o.consistent
+
+
+# --------------------------------------------------------------------------- geometry
+
+
+class _Patch(NamedTuple):
+    used: np.ndarray  # (k,) indices of the vertices that faces use, ascending
+    points: np.ndarray  # (k, 3) their positions
+    faces: np.ndarray  # (m, 3) faces in the compact numbering
+    cross: np.ndarray  # (m, 3) (p1 - p0) x (p2 - p0): twice the area times the unit normal
+    area: np.ndarray  # (m,) face areas
+    degenerate: np.ndarray  # (m,) bool, faces of (nearly) zero area
+
+
+def _patch(vertices: np.ndarray, faces: np.ndarray) -> _Patch:
+    mark = np.zeros(len(vertices), dtype=bool)
+    mark[faces] = True
+    used = np.flatnonzero(mark)
+    remap = np.cumsum(mark) - 1
+    fc = remap[faces]
+    pts = vertices[used]
+    p0, p1, p2 = pts[fc[:, 0]], pts[fc[:, 1]], pts[fc[:, 2]]
+    cross = np.cross(p1 - p0, p2 - p0)
+    area = 0.5 * np.linalg.norm(cross, axis=1)
+    total = area.sum()
+    if not total > 0:
+        raise ProxygridError("faces: expected a patch of positive area, got total area 0")
+    degenerate = area <= DEGENERATE_TOL * (total / len(area))
+    return _Patch(used, pts, fc, cross, area, degenerate)
+
+
+def _scatter(patch: _Patch, n: int, uv_local: np.ndarray) -> np.ndarray:
+    uv = np.full((n, 2), np.nan)
+    uv[patch.used] = uv_local
+    return uv
+
+
+def _signed_areas(uv: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    q0, q1, q2 = uv[faces[:, 0]], uv[faces[:, 1]], uv[faces[:, 2]]
+    d1, d2 = q1 - q0, q2 - q0
+    return 0.5 * (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
+
+
+def _sign_fix(v: np.ndarray) -> np.ndarray:
+    """v with its largest-magnitude component made positive (first one on a tie)."""
+    return -v if v[np.argmax(np.abs(v))] < 0 else v
+
+
+def _plane_fit(patch: _Patch) -> tuple[np.ndarray, np.ndarray]:
+    """Area-weighted centroid and eigenvectors (ascending) of the surface's second moment."""
+    ref = patch.points.mean(axis=0)
+    pts = patch.points - ref
+    tri = pts[patch.faces]  # (m, 3, 3)
+    s = tri.sum(axis=1)
+    w = patch.area / patch.area.sum()
+    centroid = w @ s / 3.0
+    # Exact integral over each triangle: int x x^T dA = A/12 (sum p_i p_i^T + s s^T).
+    moment = (np.einsum("f,fki,fkj->ij", w, tri, tri) + np.einsum("f,fi,fj->ij", w, s, s)) / 12
+    _, vecs = np.linalg.eigh(moment - np.outer(centroid, centroid))
+    return centroid + ref, vecs
+
+
+def _orient_normal(normal: np.ndarray, patch: _Patch) -> np.ndarray:
+    """normal turned along the summed area vectors (by its largest component if they vanish)."""
+    s = patch.cross.sum(axis=0) @ normal
+    return _sign_fix(normal) if s == 0 else np.sign(s) * normal
+
+
+def _mean_normal(patch: _Patch) -> np.ndarray:
+    """Unit summed area vector; the fitted plane's normal when that sum (nearly) vanishes."""
+    total = patch.cross.sum(axis=0)
+    length = np.linalg.norm(total)
+    if length <= NORMAL_TOL * 2 * patch.area.sum():
+        return _orient_normal(_plane_fit(patch)[1][:, 0], patch)
+    return total / length
+
+
+def _planar_local(patch: _Patch) -> np.ndarray:
+    centroid, vecs = _plane_fit(patch)
+    normal = _orient_normal(vecs[:, 0], patch)
+    e1 = _sign_fix(vecs[:, 2])
+    e2 = np.cross(normal, e1)
+    return (patch.points - centroid) @ np.column_stack([e1, e2])
+
+
+def _default_pins(patch: _Patch) -> tuple[int, int]:
+    """Compact indices of the two extremes along the principal axis of the used vertices."""
+    pts = patch.points
+    c = pts - pts.mean(axis=0)
+    _, vecs = np.linalg.eigh(c.T @ c)
+    t = c @ _sign_fix(vecs[:, 2])
+    # Exact ties are broken by position (x, then y, then z), not by vertex order.
+    lo = np.lexsort((pts[:, 2], pts[:, 1], pts[:, 0], t))[0]
+    hi = np.lexsort((pts[:, 2], pts[:, 1], pts[:, 0], -t))[0]
+    return int(lo), int(hi)
+
+
+def _lscm_local(patch: _Patch, pins: tuple[int, int]) -> np.ndarray:
+    pts, fc = patch.points, patch.faces
+    k, m = len(pts), len(fc)
+    p0, p1, p2 = pts[fc[:, 0]], pts[fc[:, 1]], pts[fc[:, 2]]
+    e1, e2 = p1 - p0, p2 - p0
+    ok = ~patch.degenerate
+    l1 = np.linalg.norm(e1, axis=1)
+    l1 = np.where(ok, l1, 1.0)
+    # Each face in its own orthonormal frame, counter-clockwise: z0 = 0, z1 = x1, z2 = x2 + i y2.
+    x1 = l1
+    x2 = np.einsum("ij,ij->i", e1, e2) / l1
+    y2 = 2 * patch.area / l1
+    # sum_j W_j U_j = 0 with W_j = z_{j+2} - z_{j+1} for a similarity U = a z + b; weighted by
+    # 1 / sqrt(area), the squared residuals sum to the conformal energy (Levy et al. 2002).
+    w = np.where(ok, 1.0 / np.sqrt(np.where(ok, patch.area, 1.0)), 0.0)
+    coef = np.column_stack([(x2 - x1) + 1j * y2, -x2 - 1j * y2, x1 + 0j]) * w[:, None]
+
+    # The residual is complex-linear in U = u + i v: one complex unknown per vertex, the two
+    # pinned ones numbered last. The normal matrix is Hermitian positive definite.
+    col = np.empty(k, dtype=np.int64)
+    free = np.ones(k, dtype=bool)
+    free[list(pins)] = False
+    col[free] = np.arange(k - 2)
+    col[list(pins)] = [k - 2, k - 1]
+    a = sp.csc_matrix(
+        (coef.ravel(), (np.repeat(np.arange(m), 3), col[fc].ravel())), shape=(m, k)
+    )
+    a_free, a_pin = a[:, : k - 2], a[:, k - 2 :]
+    d = float(np.linalg.norm(pts[pins[1]] - pts[pins[0]]))
+    z_pin = np.array([0.0, d], dtype=np.complex128)
+    a_herm = a_free.conj().T.tocsc()
+    lhs = (a_herm @ a_free).tocsc()
+    rhs = -(a_herm @ (a_pin @ z_pin))
+    try:
+        lu = splu(
+            lhs,
+            permc_spec="MMD_AT_PLUS_A",
+            diag_pivot_thresh=0.0,
+            options={"SymmetricMode": True},
+        )
+        z = lu.solve(rhs)
+    except RuntimeError as exc:  # exactly singular: disconnected or degenerate patch
+        raise ProxygridError(
+            "faces: the conformal system is singular (is the patch one connected piece?)"
+        ) from exc
+    zz = np.empty(k, dtype=np.complex128)
+    zz[free] = z
+    zz[list(pins)] = z_pin
+    uv = np.column_stack([zz.real, zz.imag])
+    if not np.isfinite(uv).all():
+        raise ProxygridError("faces: the conformal map is not finite (degenerate patch)")
+    signed = _signed_areas(uv, fc).sum()
+    if not abs(signed) > 0:
+        raise ProxygridError("faces: the conformal map collapsed to zero area")
+    return uv * np.sqrt(patch.area.sum() / abs(signed))
+
+
+def _closest_point(p: np.ndarray, patch: _Patch) -> tuple[int, np.ndarray]:
+    """The face nearest to p and the barycentric coordinates of the closest point on it."""
+    tri = patch.points[patch.faces]
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    # Projection onto each face's plane, kept where it falls inside the face.
+    v0, v1, d = b - a, c - a, p - a
+    d00 = np.einsum("ij,ij->i", v0, v0)
+    d01 = np.einsum("ij,ij->i", v0, v1)
+    d11 = np.einsum("ij,ij->i", v1, v1)
+    d20 = np.einsum("ij,ij->i", d, v0)
+    d21 = np.einsum("ij,ij->i", d, v1)
+    den = d00 * d11 - d01 * d01
+    ok = ~patch.degenerate
+    den = np.where(ok, den, 1.0)
+    beta = (d11 * d20 - d01 * d21) / den
+    gamma = (d00 * d21 - d01 * d20) / den
+    inside = ok & (beta >= 0) & (gamma >= 0) & (beta + gamma <= 1)
+    n2 = np.einsum("ij,ij->i", patch.cross, patch.cross)
+    plane = np.where(inside, np.einsum("ij,ij->i", d, patch.cross) ** 2 / np.where(ok, n2, 1), np.inf)
+    # Closest points on the three edges (a, b), (b, c), (c, a).
+    starts, ends = (a, b, c), (b, c, a)
+    ts, dists = [], [plane]
+    for s, e in zip(starts, ends, strict=True):
+        se = e - s
+        ll = np.einsum("ij,ij->i", se, se)
+        t = np.clip(np.einsum("ij,ij->i", p - s, se) / np.where(ll > 0, ll, 1.0), 0.0, 1.0)
+        r = p - (s + t[:, None] * se)
+        ts.append(t)
+        dists.append(np.einsum("ij,ij->i", r, r))
+    dist = np.stack(dists)  # (4, m)
+    which = np.argmin(dist, axis=0)
+    face = int(np.argmin(dist[which, np.arange(len(which))]))
+    kind = int(which[face])
+    if kind == 0:
+        bary = np.array([1 - beta[face] - gamma[face], beta[face], gamma[face]])
+    else:
+        j = kind - 1
+        t = ts[j][face]
+        bary = np.zeros(3)
+        bary[j], bary[(j + 1) % 3] = 1 - t, t
+    return face, bary
+
+
+def _jacobians(patch: _Patch, uv: np.ndarray, sel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-face (uv -> 3D) Jacobians (s, 3, 2) of the faces sel, and their uv determinants."""
+    fc = patch.faces[sel]
+    p = patch.points[fc]
+    q = uv[fc]
+    e = np.stack([p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]], axis=2)  # (s, 3, 2)
+    du, dv = q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]
+    det = du[:, 0] * dv[:, 1] - dv[:, 0] * du[:, 1]
+    safe = np.where(det != 0, det, 1.0)
+    inv = np.stack(
+        [np.stack([dv[:, 1], -dv[:, 0]], axis=1), np.stack([-du[:, 1], du[:, 0]], axis=1)], axis=1
+    ) / safe[:, None, None]
+    return e @ inv, det
+
+
+# --------------------------------------------------------------------------- public maps
+
+
+def _prepare(vertices, faces) -> tuple[np.ndarray, _Patch]:
+    v = _as_vertices(vertices)
+    f = _as_faces(faces, len(v))
+    return v, _patch(v, f)
+
+
+def lscm(vertices, faces, *, pin: tuple[int, int] | None = None) -> np.ndarray:
+    """Least-squares conformal map of a patch (Lévy et al. 2002, two pinned vertices).
+
+    The conformal energy is assembled per face in the face's own frame and minimized with a
+    sparse direct solve, with pin[0] held at (0, 0) and pin[1] at (|p1 - p0|, 0); the result is
+    then scaled about the origin so that its total signed area equals the 3D area. Faces must be
+    consistently wound (see `orient_faces`); the map then preserves their orientation. Faces of
+    (nearly) zero 3D area carry no weight.
+
+    Parameters
+    ----------
+    vertices : (n, 3) float
+        Vertex positions.
+    faces : (m, 3) int
+        Triangles of one connected piece.
+    pin : (2,) int, optional
+        The two pinned vertices. Default: the two extremes of the used vertices along their
+        principal axis (largest variance), exact ties broken by position, so the choice does not
+        depend on the vertex order.
+
+    Returns
+    -------
+    uv : (n, 2) float
+        (u, v) of every vertex; NaN for vertices no face uses.
+
+    Raises
+    ------
+    ProxygridError
+        For bad vertices, faces or pin, a patch of zero area or a singular system.
+    """
+    v, patch = _prepare(vertices, faces)
+    if pin is None:
+        pins = _default_pins(patch)
+    else:
+        pins = _compact_pins(pin, v, patch)
+    return _scatter(patch, len(v), _lscm_local(patch, pins))
+
+
+def _compact_pins(pin, vertices: np.ndarray, patch: _Patch) -> tuple[int, int]:
+    p = np.asarray(pin)
+    if p.shape != (2,) or not np.issubdtype(p.dtype, np.integer):
+        raise ProxygridError(f"pin: expected two vertex indices, got {pin!r}")
+    i, j = int(p[0]), int(p[1])
+    pos = np.searchsorted(patch.used, [i, j])
+    for idx, q in zip((i, j), pos, strict=True):
+        if not (q < len(patch.used) and patch.used[q] == idx):
+            raise ProxygridError(f"pin: vertex {idx} is not used by any face")
+    if not np.linalg.norm(vertices[i] - vertices[j]) > 0:
+        raise ProxygridError(f"pin: expected two distinct points, got vertices {i} and {j} at "
+                             f"the same position")
+    return int(pos[0]), int(pos[1])
+
+
+def planar(vertices, faces) -> np.ndarray:
+    """Orthogonal projection of a patch onto its least-squares plane.
+
+    The plane is fitted to the surface itself (area-weighted, exact over the triangles), so it
+    does not depend on how densely the mesh samples the surface. (u, v) are coordinates in the
+    plane's orthonormal basis (e1, e2) from its area-weighted centroid: e1 is the direction of
+    largest spread, sign chosen so that its largest component is positive, and e2 = n x e1 with
+    n the plane normal oriented along the faces' summed area vectors (so faces wound
+    counter-clockwise about n map counter-clockwise).
+
+    Parameters
+    ----------
+    vertices : (n, 3) float
+        Vertex positions.
+    faces : (m, 3) int
+        Triangles of the patch.
+
+    Returns
+    -------
+    uv : (n, 2) float
+        (u, v) of every vertex; NaN for vertices no face uses.
+
+    Raises
+    ------
+    ProxygridError
+        For bad vertices or faces, or a patch of zero area.
+    """
+    v, patch = _prepare(vertices, faces)
+    return _scatter(patch, len(v), _planar_local(patch))
+
+
+def flipped_faces(uv, faces) -> np.ndarray:
+    """Faces whose signed uv area is not positive.
+
+    Parameters
+    ----------
+    uv : (n, 2) float
+        (u, v) of the vertices.
+    faces : (m, 3) int
+        Triangles; counter-clockwise in (u, v) is positive.
+
+    Returns
+    -------
+    flipped : (m,) bool
+        Signed area <= FLIP_TOL times the mean absolute signed area (or not finite).
+
+    Raises
+    ------
+    ProxygridError
+        If uv is not an (n, 2) float array or faces are bad.
+    """
+    q = np.asarray(uv, dtype=np.float64)
+    if q.ndim != 2 or q.shape[1] != 2:
+        raise ProxygridError(f"uv: expected shape (n, 2), got {q.shape}")
+    f = _as_faces(faces, len(q))
+    return _flipped(q, f)
+
+
+def _flipped(uv: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    s = _signed_areas(uv, faces)
+    finite = np.isfinite(s)
+    scale = np.abs(s[finite]).mean() if finite.any() else 0.0
+    return ~finite | (s <= FLIP_TOL * scale)
+
+
+# --------------------------------------------------------------------------- flatten
+
+
+def _default_axis(normal: np.ndarray) -> np.ndarray:
+    axis = np.zeros(3)
+    axis[int(np.argmin(np.abs(normal)))] = 1.0  # first of x, y, z on a tie
+    return axis
+
+
+def _place(
+    patch: _Patch, uv: np.ndarray, center: np.ndarray, normal: np.ndarray, u_axis
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+    """Translate so the closest point to center sits at 0, turn so u follows u_axis."""
+    face, bary = _closest_point(center, patch)
+    fc = patch.faces
+    anchor = bary @ patch.points[fc[face]]
+    uv = uv - bary @ uv[fc[face]]
+    # Faces around the anchor face: those sharing a vertex with it.
+    near = np.flatnonzero(np.isin(fc, fc[face]).any(axis=1) & ~patch.degenerate)
+    if len(near) == 0:
+        near = np.array([face])
+    jac, det = _jacobians(patch, uv, near)
+    w = np.where(det != 0, patch.area[near], 0.0)
+    j = np.einsum("f,fij->ij", w, jac) / w.sum()
+    n_c = patch.cross[near].sum(axis=0)
+    n_c = n_c / np.linalg.norm(n_c) if np.linalg.norm(n_c) > 0 else normal
+    axis = _default_axis(normal) if u_axis is None else u_axis
+    t = axis - (axis @ n_c) * n_c
+    if not np.linalg.norm(t) > AXIS_TOL * np.linalg.norm(axis):
+        raise ProxygridError(
+            f"u_axis: expected a direction not normal to the patch at the center, got "
+            f"{axis.tolist()} along the normal {n_c.tolist()}"
+        )
+    # The uv direction whose 3D image best follows t, turned onto +u.
+    wdir = np.linalg.solve(j.T @ j, j.T @ t)
+    wdir = wdir / np.linalg.norm(wdir)
+    rot = np.array([[wdir[0], wdir[1]], [-wdir[1], wdir[0]]])
+    uv = uv @ rot.T
+    u_dir = j @ wdir
+    v_dir = j @ np.array([-wdir[1], wdir[0]])
+    return uv, u_dir / np.linalg.norm(u_dir), v_dir / np.linalg.norm(v_dir), anchor, face
+
+
+def flatten(
+    vertices,
+    faces,
+    *,
+    center,
+    method: Method = "conformal",
+    u_axis=None,
+) -> Flattening:
+    """Flatten one connected piece of a patch, centred on a point and turned to an axis.
+
+    The winding is made consistent first (`orient_faces`). The requested map is computed; if it
+    flips a face (see `flipped_faces`; faces of zero 3D area do not count), the other map is
+    tried, and if that one folds too the patch is rejected: a folded map is never returned.
+    The map is reflected if needed so that it preserves the orientation of the faces, then
+    translated so that the point of the patch closest to `center` (exact closest point on the
+    nearest face, by barycentric interpolation) maps to (0, 0), and rotated so that +u follows
+    `u_axis` projected onto the tangent plane at that point. That direction is matched through
+    the area-weighted mean Jacobian (uv -> 3D) of the faces sharing a vertex with the anchor face.
+
+    Parameters
+    ----------
+    vertices : (n, 3) float
+        Vertex positions.
+    faces : (m, 3) int
+        Triangles of one piece, connected through shared edges, manifold and orientable.
+    center : (3,) float
+        The force center; it may lie off the surface.
+    method : {"conformal", "planar"}
+        The map to try first: the least-squares conformal map (`lscm`, scaled to the 3D area) or
+        the projection on the fitted plane (`planar`, lengths in the plane kept).
+    u_axis : (3,) float, optional
+        The 3D direction that +u follows. Default: the world axis x, y or z least aligned with
+        the patch normal (smallest absolute component of `normal`; x before y before z on a tie).
+
+    Returns
+    -------
+    Flattening
+        uv, oriented faces, normal, u_dir, v_dir, flipped, method used, anchor, anchor_face.
+
+    Raises
+    ------
+    ProxygridError
+        For bad input; a patch that is not one piece, has non-manifold edges or is not
+        orientable; a u_axis along the normal; or a patch that both maps fold.
+    """
+    v = _as_vertices(vertices)
+    f = _as_faces(faces, len(v))
+    c = _as_point(center, "center")
+    axis = None if u_axis is None else _as_point(u_axis, "u_axis")
+    if axis is not None and not np.linalg.norm(axis) > 0:
+        raise ProxygridError("u_axis: expected a nonzero direction, got [0, 0, 0]")
+    if method not in _METHODS:
+        raise ProxygridError(f"method: expected one of {_METHODS}, got {method!r}")
+
+    o = _orient(f)
+    if o.n_nonmanifold:
+        raise ProxygridError(
+            f"faces: expected a manifold patch, got {o.n_nonmanifold} edges with 3+ faces"
+        )
+    if o.n_pieces > 1:
+        raise ProxygridError(
+            f"faces: expected one piece connected through edges, got {o.n_pieces}; "
+            "flatten each piece on its own"
+        )
+    if not o.consistent:
+        raise ProxygridError("faces: the patch is not orientable (a Möbius-like strip)")
+    patch = _patch(v, o.faces)
+
+    makers = {
+        "conformal": lambda: _lscm_local(patch, _default_pins(patch)),
+        "planar": lambda: _planar_local(patch),
+        "mean-value": lambda: mean_value_embedding(patch.points, patch.faces, c),
+    }
+    # the embedding that cannot fold is the last resort, after both maps a user can ask for
+    order = [method] + [x for x in _METHODS if x != method] + ["mean-value"]
+    folds = {}
+    for name in order:
+        uv = makers[name]()
+        if _signed_areas(uv, patch.faces).sum() < 0:
+            uv[:, 1] = -uv[:, 1]
+        flipped = _flipped(uv, patch.faces)
+        n_fold = int(np.count_nonzero(flipped & ~patch.degenerate))
+        if n_fold == 0:
+            break
+        folds[name] = n_fold
+    else:
+        raise ProxygridError(
+            "faces: the patch folds: "
+            + ", ".join(f"the {k} map flips {n} of {len(f)} faces" for k, n in folds.items())
+        )
+
+    normal = _mean_normal(patch)
+    uv, u_dir, v_dir, anchor, face = _place(patch, uv, c, normal, axis)
+    return Flattening(
+        uv=_scatter(patch, len(v), uv),
+        faces=o.faces,
+        normal=normal,
+        u_dir=u_dir,
+        v_dir=v_dir,
+        flipped=flipped,
+        method=name,
+        anchor=anchor,
+        anchor_face=face,
+    )
