@@ -64,7 +64,7 @@ def group_forces(states: Sequence[ForceState]) -> list[list[int]]:
         c = np.array([s.center for s in states])
         r = np.array([s.deform_radius for s in states])
         close = np.linalg.norm(c[:, None] - c[None, :], axis=2) < r[:, None] + r[None, :]
-        for i, j in zip(*np.nonzero(np.triu(close, 1))):
+        for i, j in zip(*np.nonzero(np.triu(close, 1)), strict=True):
             parent[find(int(i))] = find(int(j))
     groups: dict[int, list[int]] = {}
     for i in range(n):

@@ -143,37 +143,47 @@ def _as_point(x, name: str) -> np.ndarray:
 
 
 class _Adjacency(NamedTuple):
-    f1: np.ndarray  # (p,) faces of each pair of consecutive half-edges on one edge
+    nbr: np.ndarray  # (m, 3) face across edge j (faces[f, j] -> faces[f, j+1]), -1 unless manifold
+    same: np.ndarray  # (m, 3) bool: that face traverses the edge in the same direction
+    f1: np.ndarray  # (p,) every pair of faces sharing an edge, manifold or not (for pieces)
     f2: np.ndarray
-    same: np.ndarray  # (p,) bool: the two faces traverse the edge in the same direction
-    manifold: np.ndarray  # (p,) bool: the edge has exactly two faces
     n_nonmanifold: int  # edges with three faces or more
 
 
 def _adjacency(faces: np.ndarray) -> _Adjacency:
-    """Face pairs sharing an edge, from the sorted undirected edge keys."""
+    """Faces across each edge, from the sorted undirected edge keys."""
+    m = len(faces)
     a = faces.ravel()
     b = faces[:, [1, 2, 0]].ravel()  # half-edge 3 f + j runs faces[f, j] -> faces[f, j + 1]
     n = int(faces.max()) + 1
     key = np.minimum(a, b) * n + np.maximum(a, b)
-    order = np.argsort(key, kind="stable")
+    order = np.argsort(key)
     ks = key[order]
-    fwd = (a < b)[order]
-    new = np.empty(len(ks), dtype=bool)
-    new[0] = True
-    np.not_equal(ks[1:], ks[:-1], out=new[1:])
-    starts = np.flatnonzero(new)
-    sizes = np.diff(np.append(starts, len(ks)))
-    size_of = np.repeat(sizes, sizes)
-    idx = np.flatnonzero(~new[1:])  # half-edge idx and idx + 1 lie on the same edge
-    face_of = order // 3
+    eq = np.zeros(len(ks) + 1, dtype=bool)  # eq[i]: sorted half-edges i and i + 1 share an edge
+    np.equal(ks[1:], ks[:-1], out=eq[:-2])
+    prev = np.concatenate([[False], eq[:-3]])
+    nxt = eq[1:-1]
+    idx = np.flatnonzero(eq[:-2])
+    pair = idx[~prev[idx] & ~nxt[idx]]  # edges with exactly two half-edges
+    h1, h2 = order[pair], order[pair + 1]
+    fwd = a < b
+    same = np.zeros(3 * m, dtype=bool)
+    same[h1] = same[h2] = fwd[h1] == fwd[h2]
+    nbr = np.full(3 * m, -1, dtype=np.int64)
+    nbr[h1], nbr[h2] = h2 // 3, h1 // 3
     return _Adjacency(
-        f1=face_of[idx],
-        f2=face_of[idx + 1],
-        same=fwd[idx] == fwd[idx + 1],
-        manifold=size_of[idx] == 2,
-        n_nonmanifold=int(np.count_nonzero(sizes > 2)),
+        nbr=nbr.reshape(m, 3),
+        same=same.reshape(m, 3),
+        f1=order[idx] // 3,
+        f2=order[idx + 1] // 3,
+        n_nonmanifold=int(np.count_nonzero(eq[:-2] & ~prev & nxt)),
     )
+
+
+def _n_pieces(adj: _Adjacency, m: int) -> int:
+    """Pieces of faces connected through shared edges (manifold or not)."""
+    graph = sp.csr_matrix((np.ones(len(adj.f1)), (adj.f1, adj.f2)), shape=(m, m))
+    return int(csgraph.connected_components(graph, directed=True, connection="weak")[0])
 
 
 class _Orientation(NamedTuple):
@@ -186,32 +196,31 @@ class _Orientation(NamedTuple):
 def _orient(faces: np.ndarray) -> _Orientation:
     m = len(faces)
     adj = _adjacency(faces)
-    f1, f2, same = adj.f1[adj.manifold], adj.f2[adj.manifold], adj.same[adj.manifold]
-
-    # One entry per pair of faces (two faces may share more than one edge).
-    root = m  # a virtual root joined to the lowest face of each piece
-    pair = np.minimum(f1, f2) * (m + 1) + np.maximum(f1, f2)
-    upair, first = np.unique(pair, return_index=True)
-    usame = same[first]
-    lo, hi = upair // (m + 1), upair % (m + 1)
-    graph = sp.csr_matrix((np.ones(len(upair)), (lo, hi)), shape=(m, m))
-    n_pieces, labels = csgraph.connected_components(graph, directed=False)
+    has = adj.nbr >= 0
+    # Face graph through manifold edges (symmetric), plus a virtual root m joined to the lowest
+    # face of each piece.
+    indptr = np.zeros(m + 2, dtype=np.int64)
+    np.cumsum(has.sum(axis=1), out=indptr[1 : m + 1])
+    indices = adj.nbr[has]
+    graph = sp.csr_matrix((np.ones(len(indices)), indices, indptr[: m + 1]), shape=(m, m))
+    n_pieces, labels = csgraph.connected_components(graph, directed=True, connection="weak")
     _, roots = np.unique(labels, return_index=True)
-
-    rows = np.concatenate([lo, np.full(n_pieces, root)])
-    cols = np.concatenate([hi, roots])
-    tree = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(m + 1, m + 1))
-    _, pred = csgraph.breadth_first_order(tree, root, directed=False, return_predecessors=True)
+    root = m
+    indptr[m + 1] = indptr[m] + n_pieces
+    tree = sp.csr_matrix(
+        (np.ones(len(indices) + n_pieces), np.concatenate([indices, roots]), indptr),
+        shape=(m + 1, m + 1),
+    )
+    _, pred = csgraph.breadth_first_order(tree, root, directed=True, return_predecessors=True)
     ptr = pred.astype(np.int64)
     ptr[root] = root
 
-    # Flip of each face relative to its BFS parent, then accumulated up to the root by pointer
-    # jumping: acc[i] is the XOR of the relative flips on the path from i up to ptr[i].
+    # Flip of each face relative to its BFS parent (across the edge they share), accumulated up
+    # to the root by pointer jumping: acc[i] is the XOR of the relative flips from i up to ptr[i].
     acc = np.zeros(m + 1, dtype=bool)
     child = np.flatnonzero(ptr[:m] != root)
-    parent = ptr[child]
-    query = np.minimum(child, parent) * (m + 1) + np.maximum(child, parent)
-    acc[child] = usame[np.searchsorted(upair, query)]
+    across = np.argmax(adj.nbr[child] == ptr[child][:, None], axis=1)
+    acc[child] = adj.same[child, across]
     while not np.all(ptr == root):
         acc ^= acc[ptr]
         ptr = ptr[ptr]
@@ -222,10 +231,10 @@ def _orient(faces: np.ndarray) -> _Orientation:
     size = np.bincount(labels, minlength=n_pieces)
     flip ^= (2 * n_flip > size)[labels]
 
-    consistent = not np.any(same ^ flip[f1] ^ flip[f2])
+    bad = has & (adj.same ^ flip[:, None] ^ flip[np.where(has, adj.nbr, 0)])
     out = faces.copy()
     out[flip] = out[flip][:, [0, 2, 1]]
-    return _Orientation(out, bool(consistent), int(n_pieces), adj.n_nonmanifold)
+    return _Orientation(out, not bad.any(), int(n_pieces), adj.n_nonmanifold)
 
 
 def orient_faces(faces) -> tuple[np.ndarray, bool]:

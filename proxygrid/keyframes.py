@@ -97,8 +97,8 @@ def track(name: str, value: Any, *, vector: bool = False) -> Track:
         if not value:
             raise SceneError(f"{name}: keyframes are empty")
         frames = [_frame_key(name, k) for k in value]
-        if any(b <= a for a, b in zip(frames, frames[1:])):
+        if any(b <= a for a, b in zip(frames, frames[1:], strict=False)):
             raise SceneError(f"{name}: keyframes must be in increasing frame order, got {frames}")
-        values = [convert(f"{name} at frame {f:g}", v) for f, v in zip(frames, value.values())]
+        values = [convert(f"{name} at frame {f:g}", v) for f, v in zip(frames, value.values(), strict=True)]
         return Track(np.array(frames), np.array(values))
     return Track(np.array([0.0]), np.array([convert(name, value)]))

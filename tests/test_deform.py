@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 from scipy.spatial import Delaunay
 
-import proxygrid
 from proxygrid import Force, Material, MeshError, ProxygridError, deform
 from proxygrid.deform import DeformReport
 
