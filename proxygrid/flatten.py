@@ -280,6 +280,7 @@ class _Patch(NamedTuple):
     cross: np.ndarray  # (m, 3) (p1 - p0) x (p2 - p0): twice the area times the unit normal
     area: np.ndarray  # (m,) face areas
     degenerate: np.ndarray  # (m,) bool, faces of (nearly) zero area
+    reach: np.ndarray  # (m,) max(|p1 - p0|, |p2 - p0|): the face lies in that ball about p0
 
 
 def _patch(vertices: np.ndarray, faces: np.ndarray) -> _Patch:
@@ -289,14 +290,24 @@ def _patch(vertices: np.ndarray, faces: np.ndarray) -> _Patch:
     remap = np.cumsum(mark) - 1
     fc = remap[faces]
     pts = vertices[used]
-    p0, p1, p2 = pts[fc[:, 0]], pts[fc[:, 1]], pts[fc[:, 2]]
-    cross = np.cross(p1 - p0, p2 - p0)
-    area = 0.5 * np.linalg.norm(cross, axis=1)
+    p0 = pts[fc[:, 0]]
+    e1, e2 = pts[fc[:, 1]] - p0, pts[fc[:, 2]] - p0
+    cross = _cross(e1, e2)
+    area = 0.5 * np.sqrt(np.einsum("ij,ij->i", cross, cross))
     total = area.sum()
     if not total > 0:
         raise ProxygridError("faces: expected a patch of positive area, got total area 0")
     degenerate = area <= DEGENERATE_TOL * (total / len(area))
-    return _Patch(used, pts, fc, cross, area, degenerate)
+    reach = np.sqrt(np.maximum(np.einsum("ij,ij->i", e1, e1), np.einsum("ij,ij->i", e2, e2)))
+    return _Patch(used, pts, fc, cross, area, degenerate, reach)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    out = np.empty_like(a)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
 
 
 def _scatter(patch: _Patch, n: int, uv_local: np.ndarray) -> np.ndarray:
@@ -325,7 +336,8 @@ def _plane_fit(patch: _Patch) -> tuple[np.ndarray, np.ndarray]:
     w = patch.area / patch.area.sum()
     centroid = w @ s / 3.0
     # Exact integral over each triangle: int x x^T dA = A/12 (sum p_i p_i^T + s s^T).
-    moment = (np.einsum("f,fki,fkj->ij", w, tri, tri) + np.einsum("f,fi,fj->ij", w, s, s)) / 12
+    flat = tri.reshape(-1, 3)
+    moment = ((flat * np.repeat(w, 3)[:, None]).T @ flat + (s * w[:, None]).T @ s) / 12
     _, vecs = np.linalg.eigh(moment - np.outer(centroid, centroid))
     return centroid + ref, vecs
 
@@ -359,10 +371,13 @@ def _default_pins(patch: _Patch) -> tuple[int, int]:
     c = pts - pts.mean(axis=0)
     _, vecs = np.linalg.eigh(c.T @ c)
     t = c @ _sign_fix(vecs[:, 2])
-    # Exact ties are broken by position (x, then y, then z), not by vertex order.
-    lo = np.lexsort((pts[:, 2], pts[:, 1], pts[:, 0], t))[0]
-    hi = np.lexsort((pts[:, 2], pts[:, 1], pts[:, 0], -t))[0]
-    return int(lo), int(hi)
+
+    def extreme(x: np.ndarray) -> int:
+        # Exact ties are broken by position (least x, then y, then z), not by vertex order.
+        tied = np.flatnonzero(x == x.max())
+        return int(tied[np.lexsort(pts[tied].T[::-1])[0]])
+
+    return extreme(-t), extreme(t)
 
 
 def _lscm_local(patch: _Patch, pins: tuple[int, int]) -> np.ndarray:
@@ -424,7 +439,17 @@ def _lscm_local(patch: _Patch, pins: tuple[int, int]) -> np.ndarray:
 
 def _closest_point(p: np.ndarray, patch: _Patch) -> tuple[int, np.ndarray]:
     """The face nearest to p and the barycentric coordinates of the closest point on it."""
-    tri = patch.points[patch.faces]
+    # Only faces that may hold a point closer than the nearest vertex are examined.
+    dv = np.linalg.norm(patch.points - p, axis=1)
+    bound = dv[patch.faces[:, 0]] - patch.reach
+    dmin = dv.min()
+    cand = np.flatnonzero(bound <= dmin + 1e-9 * (dmin + patch.reach.max()))
+    face, bary = _closest_on(p, patch.points[patch.faces[cand]], patch.degenerate[cand])
+    return int(cand[face]), bary
+
+
+def _closest_on(p: np.ndarray, tri: np.ndarray, degenerate: np.ndarray) -> tuple[int, np.ndarray]:
+    """Closest point to p on the triangles tri (s, 3, 3): the nearest one, barycentric coords."""
     a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
     # Projection onto each face's plane, kept where it falls inside the face.
     v0, v1, d = b - a, c - a, p - a
@@ -434,13 +459,14 @@ def _closest_point(p: np.ndarray, patch: _Patch) -> tuple[int, np.ndarray]:
     d20 = np.einsum("ij,ij->i", d, v0)
     d21 = np.einsum("ij,ij->i", d, v1)
     den = d00 * d11 - d01 * d01
-    ok = ~patch.degenerate
+    ok = ~degenerate
     den = np.where(ok, den, 1.0)
     beta = (d11 * d20 - d01 * d21) / den
     gamma = (d00 * d21 - d01 * d20) / den
     inside = ok & (beta >= 0) & (gamma >= 0) & (beta + gamma <= 1)
-    n2 = np.einsum("ij,ij->i", patch.cross, patch.cross)
-    plane = np.where(inside, np.einsum("ij,ij->i", d, patch.cross) ** 2 / np.where(ok, n2, 1), np.inf)
+    nrm = _cross(v0, v1)
+    n2 = np.where(ok, np.einsum("ij,ij->i", nrm, nrm), 1.0)
+    plane = np.where(inside, np.einsum("ij,ij->i", d, nrm) ** 2 / n2, np.inf)
     # Closest points on the three edges (a, b), (b, c), (c, a).
     starts, ends = (a, b, c), (b, c, a)
     ts, dists = [], [plane]
@@ -597,11 +623,10 @@ def flipped_faces(uv, faces) -> np.ndarray:
     if q.ndim != 2 or q.shape[1] != 2:
         raise ProxygridError(f"uv: expected shape (n, 2), got {q.shape}")
     f = _as_faces(faces, len(q))
-    return _flipped(q, f)
+    return _flipped(_signed_areas(q, f))
 
 
-def _flipped(uv: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    s = _signed_areas(uv, faces)
+def _flipped(s: np.ndarray) -> np.ndarray:
     finite = np.isfinite(s)
     scale = np.abs(s[finite]).mean() if finite.any() else 0.0
     return ~finite | (s <= FLIP_TOL * scale)
@@ -625,7 +650,9 @@ def _place(
     anchor = bary @ patch.points[fc[face]]
     uv = uv - bary @ uv[fc[face]]
     # Faces around the anchor face: those sharing a vertex with it.
-    near = np.flatnonzero(np.isin(fc, fc[face]).any(axis=1) & ~patch.degenerate)
+    a, b, c = fc[face]
+    touch = ((fc == a) | (fc == b) | (fc == c)).any(axis=1)
+    near = np.flatnonzero(touch & ~patch.degenerate)
     if len(near) == 0:
         near = np.array([face])
     jac, det = _jacobians(patch, uv, near)
@@ -728,9 +755,11 @@ def flatten(
     folds = {}
     for name in order:
         uv = makers[name]()
-        if _signed_areas(uv, patch.faces).sum() < 0:
+        signed = _signed_areas(uv, patch.faces)
+        if signed.sum() < 0:
             uv[:, 1] = -uv[:, 1]
-        flipped = _flipped(uv, patch.faces)
+            signed = -signed
+        flipped = _flipped(signed)
         n_fold = int(np.count_nonzero(flipped & ~patch.degenerate))
         if n_fold == 0:
             break
