@@ -197,14 +197,14 @@ def _orient(faces: np.ndarray) -> _Orientation:
     m = len(faces)
     adj = _adjacency(faces)
     has = adj.nbr >= 0
-    # Face graph through manifold edges (symmetric), plus a virtual root m joined to the lowest
-    # face of each piece.
-    indptr = np.zeros(m + 2, dtype=np.int64)
-    np.cumsum(has.sum(axis=1), out=indptr[1 : m + 1])
-    indices = adj.nbr[has]
-    graph = sp.csr_matrix((np.ones(len(indices)), indices, indptr[: m + 1]), shape=(m, m))
+    # Face graph through manifold edges (symmetric; a missing neighbour is a harmless self
+    # loop), plus a virtual root m joined to the lowest face of each piece.
+    own = np.arange(m)
+    indices = np.where(has, adj.nbr, own[:, None]).ravel()
+    indptr = np.append(np.arange(0, 3 * m + 1, 3), 0)
+    graph = sp.csr_matrix((np.ones(3 * m), indices, indptr[: m + 1]), shape=(m, m))
     n_pieces, labels = csgraph.connected_components(graph, directed=True, connection="weak")
-    _, roots = np.unique(labels, return_index=True)
+    roots = np.zeros(1, np.int64) if n_pieces == 1 else np.unique(labels, return_index=True)[1]
     root = m
     indptr[m + 1] = indptr[m] + n_pieces
     tree = sp.csr_matrix(
@@ -218,18 +218,21 @@ def _orient(faces: np.ndarray) -> _Orientation:
     # Flip of each face relative to its BFS parent (across the edge they share), accumulated up
     # to the root by pointer jumping: acc[i] is the XOR of the relative flips from i up to ptr[i].
     acc = np.zeros(m + 1, dtype=bool)
-    child = np.flatnonzero(ptr[:m] != root)
-    across = np.argmax(adj.nbr[child] == ptr[child][:, None], axis=1)
-    acc[child] = adj.same[child, across]
+    across = np.argmax(adj.nbr == ptr[:m, None], axis=1)  # 0 for roots, masked below
+    acc[:m] = adj.same[own, across] & (ptr[:m] != root)
     while not np.all(ptr == root):
         acc ^= acc[ptr]
         ptr = ptr[ptr]
     flip = acc[:m]
 
     # Keep the winding of the majority of each piece's faces (ties: the lowest face's winding).
-    n_flip = np.bincount(labels, weights=flip, minlength=n_pieces)
-    size = np.bincount(labels, minlength=n_pieces)
-    flip ^= (2 * n_flip > size)[labels]
+    if n_pieces == 1:
+        if 2 * np.count_nonzero(flip) > m:
+            flip = ~flip
+    else:
+        n_flip = np.bincount(labels, weights=flip, minlength=n_pieces)
+        size = np.bincount(labels, minlength=n_pieces)
+        flip ^= (2 * n_flip > size)[labels]
 
     bad = has & (adj.same ^ flip[:, None] ^ flip[np.where(has, adj.nbr, 0)])
     out = faces.copy()
@@ -331,13 +334,14 @@ def _plane_fit(patch: _Patch) -> tuple[np.ndarray, np.ndarray]:
     """Area-weighted centroid and eigenvectors (ascending) of the surface's second moment."""
     ref = patch.points.mean(axis=0)
     pts = patch.points - ref
-    tri = pts[patch.faces]  # (m, 3, 3)
-    s = tri.sum(axis=1)
+    fc = patch.faces
+    s = pts[fc[:, 0]] + pts[fc[:, 1]] + pts[fc[:, 2]]
     w = patch.area / patch.area.sum()
     centroid = w @ s / 3.0
-    # Exact integral over each triangle: int x x^T dA = A/12 (sum p_i p_i^T + s s^T).
-    flat = tri.reshape(-1, 3)
-    moment = ((flat * np.repeat(w, 3)[:, None]).T @ flat + (s * w[:, None]).T @ s) / 12
+    # Exact integral over each triangle: int x x^T dA = A/12 (sum p_i p_i^T + s s^T); the first
+    # sum gathered per vertex.
+    wv = np.bincount(fc.ravel(), weights=np.repeat(w, 3), minlength=len(pts))
+    moment = ((pts * wv[:, None]).T @ pts + (s * w[:, None]).T @ s) / 12
     _, vecs = np.linalg.eigh(moment - np.outer(centroid, centroid))
     return centroid + ref, vecs
 
