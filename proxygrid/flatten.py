@@ -35,8 +35,8 @@ __all__ = [
 
 #: A face is flipped when its signed uv area is <= FLIP_TOL times the mean absolute uv area.
 FLIP_TOL = 1e-10
-#: A face is degenerate in 3D when its area is <= DEGENERATE_TOL times the mean face area: it
-#: carries no weight in the conformal energy and never counts as a fold.
+#: A face is degenerate in 3D when its area is <= DEGENERATE_TOL times the mean face area: the
+#: conformal energy only keeps its points in line, and it never counts as a fold.
 DEGENERATE_TOL = 1e-12
 #: u_axis is unusable when its tangent part at the center is shorter than AXIS_TOL times its length.
 AXIS_TOL = 1e-6
@@ -64,8 +64,9 @@ class Flattening(NamedTuple):
     flipped : (m,) bool
         Faces whose signed uv area is not positive (see `flipped_faces`); only faces degenerate
         in 3D can be flipped in a returned flattening.
-    method : {"conformal", "planar"}
-        The map actually used (the other one when the requested one folds).
+    method : {"conformal", "planar", "mean-value"}
+        The map actually used: the requested one, else the other one when the requested one
+        folds, else the mean-value embedding (`proxygrid.tutte`) when both fold.
     anchor : (3,) float
         The point of the patch closest to the center: the point that maps to (0, 0).
     anchor_face : int
@@ -78,7 +79,7 @@ class Flattening(NamedTuple):
     u_dir: np.ndarray
     v_dir: np.ndarray
     flipped: np.ndarray
-    method: Method
+    method: Literal["conformal", "planar", "mean-value"]
     anchor: np.ndarray
     anchor_face: int
 
@@ -115,10 +116,8 @@ def _as_faces(faces, n_vertices: int | None) -> np.ndarray:
     f = f.astype(np.int64, copy=False)
     lo, hi = int(f.min()), int(f.max())
     if lo < 0 or (n_vertices is not None and hi >= n_vertices):
-        bound = "a non-negative index" if n_vertices is None else f"[0, {n_vertices})"
-        raise ProxygridError(
-            f"faces: expected vertex indices in {bound}, got indices in [{lo}, {hi}]"
-        )
+        bound = ">= 0" if n_vertices is None else f"in [0, {n_vertices})"
+        raise ProxygridError(f"faces: expected vertex indices {bound}, got [{lo}, {hi}]")
     rep = (f[:, 0] == f[:, 1]) | (f[:, 1] == f[:, 2]) | (f[:, 2] == f[:, 0])
     if rep.any():
         k = int(np.flatnonzero(rep)[0])
@@ -387,19 +386,31 @@ def _default_pins(patch: _Patch) -> tuple[int, int]:
 def _lscm_local(patch: _Patch, pins: tuple[int, int]) -> np.ndarray:
     pts, fc = patch.points, patch.faces
     k, m = len(pts), len(fc)
-    p0, p1, p2 = pts[fc[:, 0]], pts[fc[:, 1]], pts[fc[:, 2]]
-    e1, e2 = p1 - p0, p2 - p0
+    p0 = pts[fc[:, 0]]
+    e1, e2 = pts[fc[:, 1]] - p0, pts[fc[:, 2]] - p0
     ok = ~patch.degenerate
-    l1 = np.linalg.norm(e1, axis=1)
-    l1 = np.where(ok, l1, 1.0)
     # Each face in its own orthonormal frame, counter-clockwise: z0 = 0, z1 = x1, z2 = x2 + i y2.
+    l1 = np.sqrt(np.einsum("ij,ij->i", e1, e1))
+    l1 = np.where(ok, l1, 1.0)
     x1 = l1
     x2 = np.einsum("ij,ij->i", e1, e2) / l1
     y2 = 2 * patch.area / l1
     # sum_j W_j U_j = 0 with W_j = z_{j+2} - z_{j+1} for a similarity U = a z + b; weighted by
     # 1 / sqrt(area), the squared residuals sum to the conformal energy (Levy et al. 2002).
-    w = np.where(ok, 1.0 / np.sqrt(np.where(ok, patch.area, 1.0)), 0.0)
+    w = 1.0 / np.sqrt(np.where(ok, patch.area, 1.0))
     coef = np.column_stack([(x2 - x1) + 1j * y2, -x2 - 1j * y2, x1 + 0j]) * w[:, None]
+    if not ok.all():
+        # A (nearly) collinear face: its points along its longest edge, weighted as a face of
+        # mean area, so that a vertex used only by such faces still has a place on the line.
+        deg = np.flatnonzero(~ok)
+        a, b = e1[deg], e2[deg]
+        edges = np.stack([a, b, b - a])
+        lengths = np.sqrt(np.einsum("eij,eij->ei", edges, edges))
+        longest = np.argmax(lengths, axis=0)
+        cols = np.arange(len(deg))
+        d = edges[longest, cols] / np.maximum(lengths[longest, cols], np.finfo(float).tiny)[:, None]
+        t1, t2 = np.einsum("ij,ij->i", a, d), np.einsum("ij,ij->i", b, d)
+        coef[deg] = np.column_stack([t2 - t1, -t2, t1]) / np.sqrt(patch.area.mean())
 
     # The residual is complex-linear in U = u + i v: one complex unknown per vertex, the two
     # pinned ones numbered last. The normal matrix is Hermitian positive definite.
@@ -525,8 +536,8 @@ def lscm(vertices, faces, *, pin: tuple[int, int] | None = None) -> np.ndarray:
     The conformal energy is assembled per face in the face's own frame and minimized with a
     sparse direct solve, with pin[0] held at (0, 0) and pin[1] at (|p1 - p0|, 0); the result is
     then scaled about the origin so that its total signed area equals the 3D area. Faces must be
-    consistently wound (see `orient_faces`); the map then preserves their orientation. Faces of
-    (nearly) zero 3D area carry no weight.
+    consistently wound (see `orient_faces`); the map then preserves their orientation. A face of
+    (nearly) zero 3D area only keeps its points in line, weighted as a face of mean area.
 
     Parameters
     ----------
@@ -547,9 +558,16 @@ def lscm(vertices, faces, *, pin: tuple[int, int] | None = None) -> np.ndarray:
     Raises
     ------
     ProxygridError
-        For bad vertices, faces or pin, a patch of zero area or a singular system.
+        For bad vertices, faces or pin, a patch of zero area, faces in more than one piece or a
+        singular system.
     """
     v, patch = _prepare(vertices, faces)
+    n_pieces = _n_pieces(_adjacency(patch.faces), len(patch.faces))
+    if n_pieces > 1:
+        raise ProxygridError(
+            f"faces: expected one piece connected through edges, got {n_pieces}; "
+            "map each piece on its own"
+        )
     if pin is None:
         pins = _default_pins(patch)
     else:
@@ -623,7 +641,10 @@ def flipped_faces(uv, faces) -> np.ndarray:
     ProxygridError
         If uv is not an (n, 2) float array or faces are bad.
     """
-    q = np.asarray(uv, dtype=np.float64)
+    try:
+        q = np.asarray(uv, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ProxygridError(f"uv: expected an (n, 2) float array, got {type(uv).__name__}") from exc
     if q.ndim != 2 or q.shape[1] != 2:
         raise ProxygridError(f"uv: expected shape (n, 2), got {q.shape}")
     f = _as_faces(faces, len(q))
@@ -639,12 +660,6 @@ def _flipped(s: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------- flatten
 
 
-def _default_axis(normal: np.ndarray) -> np.ndarray:
-    axis = np.zeros(3)
-    axis[int(np.argmin(np.abs(normal)))] = 1.0  # first of x, y, z on a tie
-    return axis
-
-
 def _place(
     patch: _Patch, uv: np.ndarray, center: np.ndarray, normal: np.ndarray, u_axis
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
@@ -657,15 +672,24 @@ def _place(
     a, b, c = fc[face]
     touch = ((fc == a) | (fc == b) | (fc == c)).any(axis=1)
     near = np.flatnonzero(touch & ~patch.degenerate)
-    if len(near) == 0:
-        near = np.array([face])
+    if len(near) == 0:  # only degenerate faces around the anchor: use the whole patch
+        near = np.flatnonzero(~patch.degenerate)
     jac, det = _jacobians(patch, uv, near)
     w = np.where(det != 0, patch.area[near], 0.0)
     j = np.einsum("f,fij->ij", w, jac) / w.sum()
     n_c = patch.cross[near].sum(axis=0)
     n_c = n_c / np.linalg.norm(n_c) if np.linalg.norm(n_c) > 0 else normal
-    axis = _default_axis(normal) if u_axis is None else u_axis
-    t = axis - (axis @ n_c) * n_c
+    if u_axis is None:
+        # The world axis least aligned with the patch normal; should its tangent part at the
+        # center vanish (a strongly curved patch), the next one.
+        for k in np.argsort(np.abs(normal), kind="stable"):
+            axis = np.eye(3)[k]
+            t = axis - (axis @ n_c) * n_c
+            if np.linalg.norm(t) > AXIS_TOL:
+                break
+    else:
+        axis = u_axis
+        t = axis - (axis @ n_c) * n_c
     if not np.linalg.norm(t) > AXIS_TOL * np.linalg.norm(axis):
         raise ProxygridError(
             f"u_axis: expected a direction not normal to the patch at the center, got "
@@ -693,7 +717,8 @@ def flatten(
 
     The winding is made consistent first (`orient_faces`). The requested map is computed; if it
     flips a face (see `flipped_faces`; faces of zero 3D area do not count), the other map is
-    tried, and if that one folds too the patch is rejected: a folded map is never returned.
+    tried, then the mean-value embedding (`proxygrid.tutte`), which cannot fold on a disk-like
+    piece; if that one folds too the patch is rejected: a folded map is never returned.
     The map is reflected if needed so that it preserves the orientation of the faces, then
     translated so that the point of the patch closest to `center` (exact closest point on the
     nearest face, by barycentric interpolation) maps to (0, 0), and rotated so that +u follows
@@ -713,7 +738,8 @@ def flatten(
         the projection on the fitted plane (`planar`, lengths in the plane kept).
     u_axis : (3,) float, optional
         The 3D direction that +u follows. Default: the world axis x, y or z least aligned with
-        the patch normal (smallest absolute component of `normal`; x before y before z on a tie).
+        the patch normal (smallest absolute component of `normal`; x before y before z on a tie;
+        the next one should its tangent part at the center vanish).
 
     Returns
     -------
@@ -724,7 +750,7 @@ def flatten(
     ------
     ProxygridError
         For bad input; a patch that is not one piece, has non-manifold edges or is not
-        orientable; a u_axis along the normal; or a patch that both maps fold.
+        orientable; a u_axis along the normal; or a patch that every map folds.
     """
     v = _as_vertices(vertices)
     f = _as_faces(faces, len(v))
