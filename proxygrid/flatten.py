@@ -429,9 +429,11 @@ def _lscm_local(patch: _Patch, pins: tuple[int, int]) -> np.ndarray:
     lhs = (a_herm @ a_free).tocsc()
     rhs = -(a_herm @ (a_pin @ z_pin))
     try:
+        # COLAMD: on curved regions of a finely subdivided mesh, SuperLU's MMD ordering of A + A^T
+        # took 1.3 s where COLAMD took 0.15 s (16,873 unknowns, the twice-subdivided bunny)
         lu = splu(
             lhs,
-            permc_spec="MMD_AT_PLUS_A",
+            permc_spec="COLAMD",
             diag_pivot_thresh=0.0,
             options={"SymmetricMode": True},
         )
