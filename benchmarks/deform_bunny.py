@@ -2,6 +2,7 @@
 
     python -m benchmarks.deform_bunny      (from the project root; reads ../shared/meshes)
 """
+
 import time
 
 import numpy as np
@@ -9,19 +10,33 @@ import trimesh
 
 import proxygrid as pg
 from proxygrid.prepared import prepared
-b = pg.load_mesh("../shared/meshes/stanford-bunny.obj")
-v, f = trimesh.remesh.subdivide(*trimesh.remesh.subdivide(b.welded_vertices, b.welded_faces))
-t = time.perf_counter(); m = pg.load_mesh((v, f)); prep = prepared(m); tp = time.perf_counter() - t
-print("vertices", len(m.vertices), f"preparation (weld, kd-tree, incidence) {tp*1e3:.0f} ms")
-V = m.welded_vertices
-area = trimesh.Trimesh(v, f, process=False).area
-c = V[np.argmax(V[:, 1])]  # near the top of the head
-# radius so the region is about 5% of the surface
-R = np.sqrt(0.05 * area / np.pi)
-force = pg.Force(c, [0, -1, 0], 1.0, R / 3, R)
-for proj in ("planar", "conformal"):
-    pg.deform(m, [force], resolution=65, projection=proj)
-    ts = []
-    for _ in range(5):
-        t = time.perf_counter(); rep = pg.DeformReport(); pg.deform(m, [force], resolution=65, projection=proj, report=rep); ts.append(time.perf_counter() - t)
-    print(proj, f"deform {min(ts)*1e3:.0f} ms (best of 5), region vertices {len(rep.grids[0].moved)} methods {[g.method for g in rep.grids]}")
+
+
+def main() -> None:
+    b = pg.load_mesh("../shared/meshes/stanford-bunny.obj")
+    v, f = trimesh.remesh.subdivide(*trimesh.remesh.subdivide(b.welded_vertices, b.welded_faces))
+    t = time.perf_counter()
+    m = pg.load_mesh((v, f))
+    prepared(m)
+    tp = time.perf_counter() - t
+    print("vertices", len(m.vertices), f"preparation (weld, kd-tree, incidence) {tp * 1e3:.0f} ms")
+    V = m.welded_vertices
+    area = trimesh.Trimesh(v, f, process=False).area
+    center = V[np.argmax(V[:, 1])]  # the top of the head
+    radius = np.sqrt(0.05 * area / np.pi)  # a region of about 5 % of the surface
+    force = pg.Force(center, [0, -1, 0], 1.0, radius / 3, radius)
+    for proj in ("planar", "conformal"):
+        pg.deform(m, [force], resolution=65, projection=proj)
+        times = []
+        for _ in range(5):
+            rep = pg.DeformReport()
+            t = time.perf_counter()
+            pg.deform(m, [force], resolution=65, projection=proj, report=rep)
+            times.append(time.perf_counter() - t)
+        methods = [g.method for g in rep.grids]
+        print(f"{proj}: deform {min(times) * 1e3:.0f} ms (best of 5), "
+              f"{len(rep.grids[0].moved)} region vertices, maps used {methods}")
+
+
+if __name__ == "__main__":
+    main()
