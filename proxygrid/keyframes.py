@@ -26,11 +26,6 @@ class Track:
     frames: np.ndarray
     values: np.ndarray
 
-    @property
-    def constant(self) -> bool:
-        """True when the value never changes."""
-        return bool(np.all(self.values == self.values[0]))
-
     def at(self, frame: float) -> float | np.ndarray:
         """The value at ``frame``: linear between keys, the end values held outside them."""
         f, v = self.frames, self.values
@@ -43,15 +38,6 @@ class Track:
             t = (frame - f[k]) / (f[k + 1] - f[k])
             out = (1.0 - t) * v[k] + t * v[k + 1]
         return float(out) if v.ndim == 1 else np.array(out, dtype=float)
-
-    def changes_between(self, a: float, b: float) -> bool:
-        """True when the value at some frame in [a, b] differs from the value at a."""
-        if self.constant:
-            return False
-        v0 = self.at(a)
-        inner = self.frames[(self.frames > a) & (self.frames <= b)]
-        probes = [self.at(x) for x in inner] + [self.at(b)]
-        return any(not np.array_equal(p, v0) for p in probes)
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Track):

@@ -150,7 +150,3 @@ class Material:
             where = "" if len(self.key_frames) == 1 else f" at frame {frame:g}"
             raise SceneError(f"material{where}: {err}".replace("coefficient ", "")) from None
         return MaterialState(coefficients, (v["su0"], v["su1"], v["sv0"], v["sv1"]))
-
-    @property
-    def constant(self) -> bool:
-        return all(t.constant for t in self.tracks.values())
