@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
@@ -98,11 +99,19 @@ def proxies_for(
     region: RegionKind,
     u_axis: np.ndarray | None,
     report: DeformReport,
+    timings: dict[str, float] | None = None,
 ) -> list[ProxyGrid]:
-    """Every proxy grid that a group of forces needs: one per piece of its region."""
+    """Every proxy grid that a group of forces needs: one per piece of its region.
+
+    With ``timings``, seconds are added under "region", "projection" and "grid".
+    """
+    start = time.perf_counter()
     inside = vertices_in_spheres(prep, region_spheres(states, region))
+    pieces = select_pieces(prep, inside)
+    if timings is not None:
+        timings["region"] = timings.get("region", 0.0) + (time.perf_counter() - start)
     grids = []
-    for piece in select_pieces(prep, inside):
+    for piece in pieces:
         if piece.enclosed and region == "sphere":
             report.skipped.append(
                 f"a closed piece of {piece.vertices.size} vertices lies wholly inside the sphere: left unmoved"
@@ -120,6 +129,7 @@ def proxies_for(
                     projection=projection,
                     region=region,
                     u_axis=u_axis,
+                    timings=timings,
                 )
             )
         except ProxygridError as err:

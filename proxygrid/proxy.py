@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from typing import Literal
 
@@ -114,6 +115,7 @@ def build_proxy(
     projection: Projection = "conformal",
     region: RegionKind = "sphere",
     u_axis: np.ndarray | None = None,
+    timings: dict[str, float] | None = None,
 ) -> ProxyGrid:
     """Flatten a piece, lay the proxy grid over it, lift the nodes and build W (DESIGN.md steps 2-6).
 
@@ -128,16 +130,20 @@ def build_proxy(
     projection : {"conformal", "planar"}
     region : {"sphere", "box"}
     u_axis : (3,) float, optional
+    timings : dict, optional
+        Seconds spent are added under "projection" (the flattening) and "grid" (the rest).
 
     Returns
     -------
     ProxyGrid
     """
+    start = time.perf_counter()
     points = prep.vertices[piece.vertices]
     centers = np.array([s.center for s in forces])
     radii = np.array([s.deform_radius for s in forces])
     anchor = centers.mean(axis=0)
     fl = flatten(points, piece.faces, center=anchor, method=projection, u_axis=u_axis)
+    flattened = time.perf_counter()
     uv = fl.uv
     # each force center's (u,v): that of its nearest piece vertex, shifted by the in-plane offset
     nearest = np.argmin(
@@ -178,6 +184,9 @@ def build_proxy(
         active = ring & np.any(dist < radii * (1 - SPHERE_EDGE_TOL), axis=2)
         moved_local = np.flatnonzero(piece.inside)
     W = transfer.barycentric_matrix(uv[moved_local], grid)
+    if timings is not None:
+        timings["projection"] = timings.get("projection", 0.0) + (flattened - start)
+        timings["grid"] = timings.get("grid", 0.0) + (time.perf_counter() - flattened)
     return ProxyGrid(
         grid=grid,
         active=active,
