@@ -11,14 +11,17 @@ from ._errors import MeshError, ProxygridError, SceneError
 from .deform import DeformReport, deform
 from .meshio import Mesh, load_mesh, save_mesh
 from .model import Force, Material
+from .scene import Frame, Scene
 
 __all__ = [
     "DeformReport",
     "Force",
+    "Frame",
     "Material",
     "Mesh",
     "MeshError",
     "ProxygridError",
+    "Scene",
     "SceneError",
     "deform",
     "load_mesh",

@@ -1,0 +1,528 @@
+"""Scenes in time: a mesh, a material and forces over frames, solved frame by frame (DESIGN.md "Time").
+
+A frame interval 1/fps is n = ceil((1/fps) / dt) substeps of exactly (1/fps) / n. Loads and
+coefficients are read at the frame being computed and held over its substeps. Frame ``start_frame``
+shows the rest mesh; frame k shows the state after k - start_frame frame intervals.
+
+State lives on the proxy grids while a region stays put. The region of a frame is the union of the
+deformation spheres of the forces that are on and of every earlier sphere that still holds a moving or
+displaced vertex (the wake), so a moving force leaves no frozen dent: when the region changes, the
+displacement and velocity are carried onto the new grids through the mesh (sampled at the new nodes in
+the piece's own triangles).
+
+Skipped work (DESIGN.md "Skip what a scene doesn't need"): no solve at or before start_frame; none
+for a grid with no load, no slope and no motion; no further substeps once a held load has settled (the
+state is then the static solution, checked against a static solve); one factorization per (grid,
+coefficients, dt); one grid and W per unchanged region. Every frame's ``stats`` and the run's
+``summary()`` say what was done and what was skipped, and why.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Any, Iterator, Sequence
+
+import numpy as np
+
+import transfer
+from solver import Coefficients, Stepper, static_solve
+from solver.stepper import SCHEMES
+
+from ._errors import ProxygridError, SceneError
+from .deform import DeformReport, check_options, group_forces, proxies_for
+from .meshio import Mesh, load_mesh
+from .model import Force, ForceState, Material
+from .prepared import prepared
+from .proxy import ProxyGrid
+
+#: The stages a frame's time is reported in, seconds.
+STAGES = ("region", "projection", "grid", "factorization", "solve", "transfer")
+#: With no load and no slope, a grid whose displacement and motion over a frame are below this
+#: fraction of the run's peak displacement is put back exactly at rest.
+REST_TOL = 1e-9
+#: A held load has settled when the state is within this fraction of the static solution's peak of
+#: that solution (and moves less than that over a frame); it is then set to the static solution.
+SETTLE_TOL = 1e-6
+
+SKIP_START = "at or before start_frame: the rest mesh"
+SKIP_REST = "no load, no slope and at rest"
+SKIP_SETTLED = "held load settled"
+
+
+@dataclass
+class Frame:
+    """One frame of a scene.
+
+    Attributes
+    ----------
+    number : int
+    vertices : (n, 3) float
+        Deformed vertices in the input's vertex order.
+    displacement : (n, 3) float
+        ``vertices`` minus the rest positions.
+    stats : dict
+        "solves", "factorizations", "substeps" (counts for this frame), "skipped" (None, or why the
+        frame needed no solve), "time" (seconds by stage: region, projection, grid, factorization,
+        solve, transfer) and "grids" (the proxy grids in use).
+    """
+
+    number: int
+    vertices: np.ndarray
+    displacement: np.ndarray
+    stats: dict[str, Any]
+
+
+@dataclass(eq=False)
+class _Patch:
+    """One piece's grid and the stepper that holds its state."""
+
+    proxy: ProxyGrid
+    stepper: Stepper
+    settled: tuple | None = None  # (load bytes, coefficients, slopes) under which it settled
+    last_load: bytes | None = None  # the load of the last frame stepped
+
+
+@dataclass(eq=False)
+class _Group:
+    key: tuple
+    spheres: list[ForceState]
+    patches: list[_Patch] = field(default_factory=list)
+
+
+def _count_substeps(fps: float, dt: float) -> int:
+    """ceil((1/fps) / dt), with a ratio that is a whole number up to round-off counted as whole."""
+    ratio = (1.0 / fps) / dt
+    return max(1, int(math.ceil(ratio * (1.0 - 1e-12))))
+
+
+def _positive_number(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise SceneError(f"{name}={value!r}: expected a number > 0")
+    x = float(value)
+    if not math.isfinite(x) or x <= 0:
+        raise SceneError(f"{name}={value!r}: expected a number > 0")
+    return x
+
+
+def _frame_number(name: str, value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise SceneError(f"{name}={value!r}: expected an integer frame number")
+    return int(value)
+
+
+def _sphere_key(s: ForceState) -> tuple:
+    return (tuple(float(x) for x in s.center), float(s.deform_radius))
+
+
+def _without_contained(spheres: list[ForceState]) -> list[ForceState]:
+    """Drop exact repeats, and wake spheres (magnitude 0) lying inside another sphere."""
+    seen: dict[tuple, ForceState] = {}
+    for s in spheres:
+        k = _sphere_key(s)
+        if k not in seen or (s.on and not seen[k].on):
+            seen[k] = s
+    unique = list(seen.values())
+    if len(unique) < 2:
+        return unique
+    c = np.array([s.center for s in unique])
+    r = np.array([s.deform_radius for s in unique])
+    gap = np.linalg.norm(c[:, None] - c[None, :], axis=2) + r[:, None] - r[None, :]  # <= 0: i inside j
+    inside = (gap <= 0) & ~np.eye(len(unique), dtype=bool)
+    # of two equal spheres keep the first; a force's own sphere is always kept
+    keep = []
+    for i, s in enumerate(unique):
+        owners = np.flatnonzero(inside[i])
+        dropped = (not s.on) and any(not (inside[j, i] and j > i) for j in owners)
+        if not dropped:
+            keep.append(s)
+    return keep
+
+
+class Scene:
+    """A mesh, a material and forces over frames.
+
+    Parameters
+    ----------
+    mesh : path, Mesh, trimesh.Trimesh, pyvista.PolyData or (vertices, faces)
+    material : Material, optional
+        Default ``Material()``.
+    forces : sequence of Force
+    fps : float
+        Frames per second (default 24).
+    dt : float
+        The longest substep, seconds (default 1/240); a frame is ceil((1/fps)/dt) equal substeps.
+    start_frame : int
+        The frame that shows the rest mesh (default 1); frames at or before it cost no solve.
+    scheme : {"euler", "newmark"}
+        Backward Euler (default, first order, damps) or Newmark average acceleration (second order).
+    resolution, spacing, projection, region, u_axis
+        The proxy grid, as in ``proxygrid.deform``. While a moving force leaves a wake, the grid of
+        its region keeps the spacing of the deformation sphere's own grid (2 R / (resolution - 3)),
+        so the accuracy does not change as the region grows.
+
+    Notes
+    -----
+    ``frames(first, last)`` continues the run when ``first`` comes after the last frame computed;
+    asking for an earlier frame recomputes from ``start_frame`` (the run is causal: frame k depends
+    on every frame before it).
+    """
+
+    def __init__(
+        self,
+        mesh: Any,
+        material: Material | None = None,
+        forces: Sequence[Force] = (),
+        fps: float = 24,
+        dt: float = 1 / 240,
+        start_frame: int = 1,
+        scheme: str = "euler",
+        resolution: int = 33,
+        spacing: float | None = None,
+        projection: str = "conformal",
+        region: str = "sphere",
+        u_axis: Any = None,
+    ) -> None:
+        try:
+            self.u_axis = check_options(resolution, spacing, projection, region, u_axis)
+        except ProxygridError as err:
+            raise SceneError(str(err)) from None
+        self.resolution, self.spacing = int(resolution), (None if spacing is None else float(spacing))
+        self.projection, self.region = projection, region
+        self.fps = _positive_number("fps", fps)
+        self.dt = _positive_number("dt", dt)
+        self.start_frame = _frame_number("start_frame", start_frame)
+        if scheme not in SCHEMES:
+            raise SceneError(f"scheme={scheme!r}: expected one of {SCHEMES}")
+        self.scheme = scheme
+        self.material = Material() if material is None else material
+        if not isinstance(self.material, Material):
+            raise SceneError(f"material: expected a proxygrid.Material, got {type(self.material).__name__}")
+        if isinstance(forces, Force):
+            forces = [forces]
+        self.forces = list(forces)
+        for i, f in enumerate(self.forces):
+            if not isinstance(f, Force):
+                raise SceneError(f"forces[{i}]: expected a proxygrid.Force, got {type(f).__name__}")
+        self.mesh: Mesh = load_mesh(mesh)
+        self._prep = prepared(self.mesh)
+        self.substeps = _count_substeps(self.fps, self.dt)
+        self._totals: Counter = Counter()
+        self._time_totals = dict.fromkeys(STAGES, 0.0)
+        self._skipped: Counter = Counter()
+        self._restart()
+
+    # ------------------------------------------------------------------ public
+    @property
+    def substep(self) -> float:
+        """The substep actually taken, seconds: (1/fps) / substeps."""
+        return (1.0 / self.fps) / self.substeps
+
+    def frames(self, first: int, last: int) -> Iterator[Frame]:
+        """Frames ``first`` to ``last``, both included, in order.
+
+        Continues the run when ``first`` comes after the last frame computed; an earlier ``first``
+        recomputes from the start. Frames at or before ``start_frame`` are the rest mesh.
+        """
+        first = _frame_number("first", first)
+        last = _frame_number("last", last)
+        if last < first:
+            raise SceneError(f"frames: last ({last}) comes before first ({first})")
+        for k in range(first, last + 1):
+            yield self.frame(k)
+
+    def frame(self, number: int) -> Frame:
+        """One frame (see ``frames``)."""
+        k = _frame_number("frame", number)
+        if k <= self.start_frame:
+            self._restart()
+            return self._record(self._rest_frame(k))
+        if self._last is not None and self._last.number == k:
+            return self._last
+        if self._current > k:
+            self._restart()
+        while self._current < k - 1:
+            self._record(self._advance(self._current + 1))
+        return self._record(self._advance(k))
+
+    def static(self, frame: int) -> Frame:
+        """The equilibrium (t -> infinity) under the loads and stiffness at ``frame``."""
+        k = float(frame)
+        timings = dict.fromkeys(STAGES, 0.0)
+        mat = self.material.at(k)
+        c = mat.coefficients
+        coefficients = Coefficients(c.b, c.c, c.d, density=0.0, damping=0.0)
+        states = [s for s in (f.at(k) for f in self.forces) if s.on]
+        disp = np.zeros_like(self._prep.vertices)
+        solves = 0
+        grids = []
+        for group in group_forces(states):
+            g_states = [states[i] for i in group]
+            for proxy in self._proxies(g_states, wake=False, timings=timings):
+                grids.append(proxy)
+                load = proxy.load(g_states)
+                if not load.any() and not any(mat.slopes):
+                    continue
+                t0 = time.perf_counter()
+                q = static_solve(load, proxy.h, coefficients, mat.slopes, proxy.normal, proxy.active)
+                t1 = time.perf_counter()
+                disp[proxy.moved] += proxy.W @ q.reshape(-1, 3)
+                timings["solve"] += t1 - t0
+                timings["transfer"] += time.perf_counter() - t1
+                solves += 1
+        stats = {
+            "solves": solves,
+            "factorizations": solves,
+            "substeps": 0,
+            "skipped": None if solves else SKIP_REST,
+            "time": timings,
+            "grids": grids,
+        }
+        d = self.mesh.unweld(disp)
+        return Frame(int(frame), self.mesh.vertices + d, d, stats)
+
+    def summary(self) -> dict[str, Any]:
+        """What the run did so far: frames, solves, factorizations, substeps, skipped frames by
+        reason and seconds by stage."""
+        return {
+            "frames": int(self._totals["frames"]),
+            "solves": int(self._totals["solves"]),
+            "factorizations": int(self._totals["factorizations"]),
+            "substeps": int(self._totals["substeps"]),
+            "skipped": dict(self._skipped),
+            "time": dict(self._time_totals),
+        }
+
+    # ----------------------------------------------------------------- running
+    def _restart(self) -> None:
+        w = len(self._prep.vertices)
+        self._current = self.start_frame
+        self._groups: dict[tuple, _Group] = {}
+        self._spheres: list[ForceState] = []
+        self._disp = np.zeros((w, 3))
+        self._vel = np.zeros((w, 3))
+        self._peak = 0.0
+        self._last: Frame | None = None
+
+    def _record(self, frame: Frame) -> Frame:
+        s = frame.stats
+        self._totals.update(
+            frames=1, solves=s["solves"], factorizations=s["factorizations"], substeps=s["substeps"]
+        )
+        if s["skipped"] is not None:
+            self._skipped[s["skipped"]] += 1
+        for k, v in s["time"].items():
+            self._time_totals[k] = self._time_totals.get(k, 0.0) + v
+        self._last = frame
+        return frame
+
+    def _rest_frame(self, k: int) -> Frame:
+        stats = {
+            "solves": 0,
+            "factorizations": 0,
+            "substeps": 0,
+            "skipped": SKIP_START,
+            "time": dict.fromkeys(STAGES, 0.0),
+            "grids": [],
+        }
+        v = self.mesh.vertices.copy()
+        return Frame(k, v, np.zeros_like(v), stats)
+
+    def _proxies(self, spheres: list[ForceState], *, wake: bool, timings: dict) -> list[ProxyGrid]:
+        spacing = self.spacing
+        if spacing is None and wake and self.region == "sphere":
+            radius = max(s.deform_radius for s in spheres if s.on) if any(s.on for s in spheres) else None
+            radius = max(s.deform_radius for s in spheres) if radius is None else radius
+            spacing = 2.0 * radius / (self.resolution - 3)
+        return proxies_for(
+            self._prep,
+            spheres,
+            resolution=None if spacing is not None else self.resolution,
+            spacing=spacing,
+            projection=self.projection,
+            region=self.region,
+            u_axis=self.u_axis,
+            report=DeformReport(),
+            timings=timings,
+        )
+
+    def _wake(self, tol: float) -> list[ForceState]:
+        """The previous frame's spheres that still hold a displaced or moving vertex."""
+        if not self._spheres or self._peak == 0:
+            return []
+        moving = np.maximum(
+            np.linalg.norm(self._disp, axis=1), np.linalg.norm(self._vel, axis=1) / self.fps
+        ) > tol
+        if not moving.any():
+            return []
+        tree = self._prep.tree
+        keep = []
+        for s in self._spheres:
+            idx = np.asarray(tree.query_ball_point(s.center, s.deform_radius), dtype=np.int64)
+            if idx.size and moving[idx].any():
+                keep.append(ForceState(s.center, s.direction, 0.0, s.force_radius, s.deform_radius))
+        return keep
+
+    def _build_group(
+        self, key: tuple, spheres: list[ForceState], coefficients: Coefficients, slopes, timings, counts
+    ) -> _Group:
+        wake = any(not s.on for s in spheres)
+        group = _Group(key, spheres)
+        for proxy in self._proxies(spheres, wake=wake, timings=timings):
+            t0 = time.perf_counter()
+            stepper = Stepper(
+                proxy.shape + (3,),
+                proxy.h,
+                coefficients,
+                self.substep,
+                scheme=self.scheme,
+                slopes=slopes,
+                normal=proxy.normal,
+                active=proxy.active,
+            )
+            t1 = time.perf_counter()
+            timings["factorization"] += t1 - t0
+            counts["factorizations"] += stepper.factorizations
+            # carry the motion onto the new grid through the mesh
+            ids = proxy.piece.vertices
+            if np.any(self._disp[ids]) or np.any(self._vel[ids]):
+                m, n = proxy.shape
+                nodes = proxy.grid.node_uv().reshape(-1, 2)
+                act = proxy.active.ravel()
+                sample, _ = transfer.sample_matrix(nodes[act], proxy.uv, proxy.piece.faces)
+                q = np.zeros((m * n, 3))
+                v = np.zeros((m * n, 3))
+                q[act] = sample @ self._disp[ids]
+                v[act] = sample @ self._vel[ids]
+                stepper.set_state(q.reshape(m, n, 3), v.reshape(m, n, 3), proxy.load(spheres))
+            timings["transfer"] += time.perf_counter() - t1
+            group.patches.append(_Patch(proxy, stepper))
+        return group
+
+    def _advance(self, k: int) -> Frame:
+        """Compute frame k from the state of frame k - 1."""
+        timings = dict.fromkeys(STAGES, 0.0)
+        counts = Counter()
+        reasons: set[str] = set()
+        mat = self.material.at(k)
+        coefficients, slopes = mat.coefficients, mat.slopes
+        has_slope = any(slopes)
+        interval = 1.0 / self.fps
+        n_sub = self.substeps
+        tol = REST_TOL * self._peak
+
+        t0 = time.perf_counter()
+        states = [f.at(k) for f in self.forces]
+        spheres = _without_contained([s for s in states if s.on] + self._wake(tol))
+        timings["region"] += time.perf_counter() - t0
+
+        groups: dict[tuple, _Group] = {}
+        for members in group_forces(spheres):
+            g_spheres = [spheres[i] for i in members]
+            key = tuple(sorted(_sphere_key(s) for s in g_spheres))
+            group = self._groups.get(key)
+            if group is None:
+                group = self._build_group(key, g_spheres, coefficients, slopes, timings, counts)
+            else:
+                group.spheres = g_spheres  # same places; magnitudes and directions of this frame
+            groups[key] = group
+
+        disp = np.zeros_like(self._disp)
+        vel = np.zeros_like(self._vel)
+        for group in groups.values():
+            for patch in group.patches:
+                st, proxy = patch.stepper, patch.proxy
+                load = proxy.load(group.spheres)
+                t1 = time.perf_counter()
+                if tuple(float(x) for x in st.slopes) != tuple(float(x) for x in slopes):
+                    patch.stepper = st = self._restep(st, proxy, coefficients, slopes)
+                    counts["factorizations"] += st.factorizations
+                before = st.factorizations
+                st.update(coefficients, self.substep)
+                timings["factorization"] += time.perf_counter() - t1
+                signature = (load.tobytes(), coefficients, tuple(slopes))
+                if not load.any() and not has_slope and st.at_rest:
+                    reasons.add(SKIP_REST)
+                elif patch.settled == signature:
+                    reasons.add(SKIP_SETTLED)
+                else:
+                    patch.settled = None
+                    t2 = time.perf_counter()
+                    if self.scheme == "newmark" and signature[0] != patch.last_load:
+                        # the load steps at the frame boundary: start the trapezoid from the
+                        # acceleration of the new load, so a keyframed load keeps second order
+                        st.set_state(st.displacement, st.velocity, load)
+                    patch.last_load = signature[0]
+                    if n_sub > 1:
+                        st.step(load, n_sub - 1)
+                    st.step(load, 1)
+                    counts["solves"] += n_sub
+                    counts["substeps"] = n_sub
+                    q, v = st.displacement, st.velocity
+                    peak_q = float(np.abs(q).max())
+                    moves = float(np.abs(v).max()) * interval
+                    if not load.any() and not has_slope:
+                        if max(peak_q, moves) <= REST_TOL * max(self._peak, peak_q):
+                            st.reset()
+                    elif moves <= SETTLE_TOL * peak_q:
+                        qs = static_solve(
+                            load,
+                            proxy.h,
+                            Coefficients(coefficients.b, coefficients.c, coefficients.d, 0.0, 0.0),
+                            slopes,
+                            proxy.normal,
+                            proxy.active,
+                        )
+                        counts["solves"] += 1
+                        counts["factorizations"] += 1
+                        if np.abs(q - qs).max() <= SETTLE_TOL * np.abs(qs).max():
+                            st.set_state(qs, None, load)
+                            patch.settled = signature
+                    timings["solve"] += time.perf_counter() - t2
+                counts["factorizations"] += st.factorizations - before
+                t3 = time.perf_counter()
+                if not st.at_rest:
+                    ids = proxy.moved
+                    disp[ids] += proxy.W @ st.displacement.reshape(-1, 3)
+                    vel[ids] += proxy.W @ st.velocity.reshape(-1, 3)
+                timings["transfer"] += time.perf_counter() - t3
+
+        self._groups = groups
+        self._spheres = spheres
+        self._disp, self._vel = disp, vel
+        self._peak = max(self._peak, float(np.linalg.norm(disp, axis=1).max()) if len(disp) else 0.0)
+        self._current = k
+
+        if counts["solves"]:
+            skipped = None
+        elif not groups:
+            skipped = SKIP_REST
+        else:
+            skipped = "; ".join(sorted(reasons)) or SKIP_REST
+        d = self.mesh.unweld(disp)
+        stats = {
+            "solves": int(counts["solves"]),
+            "factorizations": int(counts["factorizations"]),
+            "substeps": int(counts["substeps"]),
+            "skipped": skipped,
+            "time": timings,
+            "grids": [p.proxy for g in groups.values() for p in g.patches],
+        }
+        return Frame(k, self.mesh.vertices + d, d, stats)
+
+    def _restep(self, old: Stepper, proxy: ProxyGrid, coefficients: Coefficients, slopes) -> Stepper:
+        """A stepper with new slopes, carrying the state of the old one."""
+        new = Stepper(
+            proxy.shape + (3,),
+            proxy.h,
+            coefficients,
+            self.substep,
+            scheme=self.scheme,
+            slopes=slopes,
+            normal=proxy.normal,
+            active=proxy.active,
+        )
+        new.set_state(old.displacement, old.velocity)
+        return new
