@@ -12,6 +12,7 @@ from .deform import DeformReport, deform
 from .meshio import Mesh, load_mesh, save_mesh
 from .model import Force, Material
 from .scene import Frame, Scene
+from .scenefile import SceneFile, load_scene
 
 __all__ = [
     "DeformReport",
@@ -23,7 +24,9 @@ __all__ = [
     "ProxygridError",
     "Scene",
     "SceneError",
+    "SceneFile",
     "deform",
     "load_mesh",
+    "load_scene",
     "save_mesh",
 ]
