@@ -13,6 +13,13 @@ A one-step reach onto a fixed node reads 0; a two-step reach across a fixed neig
 ghost ``q[p] - 2 h s n`` mirrored through it, with s = su0, su1, sv0, sv1 toward -u, +u, -v, +v and
 n the normal: every edge of the active region is clamped, with the given slope across it.
 
+Curved edge (optional, ``edge=``): an (M, N, 8) array of the fraction theta in (0, 1] of a step from
+each boundary node to where the edge crosses each stencil ray (-u, +u, -v, +v, then the diagonals
+-u-v, -u+v, +u-v, +u+v). Reads beyond the edge are then quadratic ghosts through q = 0 and zero slope
+at the true edge (``solver.curved_edge``), second order where the staircase is first; K is then not
+symmetric. theta = 1 everywhere is the rule above, bit for bit. ``edge_fractions_ellipse`` (and
+``edge_fractions_circle``) make the mask and the fractions of an ellipse (a disc).
+
 Schemes: backward Euler (default), Newmark average acceleration, and the static solve K q = f.
 
 Only numpy and scipy are imported.
@@ -20,15 +27,20 @@ Only numpy and scipy are imported.
 
 from ._errors import SolverError
 from .coefficients import Coefficients
+from .curved_edge import RAYS, EdgeFractions, edge_fractions_circle, edge_fractions_ellipse
 from .operators import Operator, assemble, full_grid_operator
 from .stepper import Stepper, static_solve
 
 __all__ = [
     "Coefficients",
+    "EdgeFractions",
     "Operator",
+    "RAYS",
     "SolverError",
     "Stepper",
     "assemble",
+    "edge_fractions_circle",
+    "edge_fractions_ellipse",
     "full_grid_operator",
     "static_solve",
 ]

@@ -15,6 +15,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .coefficients import Coefficients
+from .curved_edge import check_edge, edge_correction
 
 #: The four sides in the order of the slopes (su0, su1, sv0, sv1): (axis, step).
 SIDES = ((0, -1), (0, +1), (1, -1), (1, +1))
@@ -65,7 +66,7 @@ def full_grid_operator(shape: tuple[int, int], h: float, coefficients: Coefficie
 
 
 def assemble(
-    shape: tuple[int, int], h: float, coefficients: Coefficients, mask: np.ndarray
+    shape: tuple[int, int], h: float, coefficients: Coefficients, mask: np.ndarray, *, edge: np.ndarray | None = None
 ) -> Operator:
     """Assemble K on the active nodes of ``mask`` with the clamping and ghost rule of DESIGN.md.
 
@@ -77,11 +78,20 @@ def assemble(
     coefficients : Coefficients
     mask : (M, N) bool
         Active nodes; the outer ring must be inactive (checked by the caller).
+    edge : (M, N, 8) float, optional
+        Where a curved clamped edge crosses the stencil rays (see ``solver.curved_edge``): theta in
+        (0, 1] wherever a ray's first node is fixed. None (or theta = 1 everywhere) is the plain rule.
 
     Returns
     -------
     Operator
+
+    Raises
+    ------
+    SolverError
+        When ``edge`` has the wrong shape or a theta outside (0, 1] where it is read.
     """
+    edge = check_edge(edge, mask)
     m, n = shape
     index = np.flatnonzero(mask.ravel())
     count = index.size
@@ -114,6 +124,10 @@ def assemble(
         (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(count, count)
     )
     k = (k + sp.diags(diag) + correction).tocsr()
+    if edge is not None:
+        curved = edge_correction((m, n), h, coefficients, mask, edge)
+        if curved is not None:
+            k = (k + curved).tocsr()
     k.eliminate_zeros()
     k.sort_indices()
     return Operator(K=k, index=index, ghosts=ghosts, shape=(m, n), mask=mask)

@@ -32,7 +32,8 @@ def _mass_and_damping_shift(coefficients: Coefficients, dt: float, scheme: str) 
 
 
 def _factorize(a: sp.csr_matrix):
-    """A sparse LU of the SPD system matrix, with an ordering suited to symmetric patterns."""
+    """A sparse LU of the system matrix (SPD, or nonsymmetric with a curved edge; partial pivoting),
+    with an ordering suited to its symmetric pattern."""
     return spla.splu(a.tocsc(), permc_spec="MMD_AT_PLUS_A")
 
 
@@ -62,6 +63,11 @@ class Stepper:
         "sparse" factorizes once per (coefficients, dt) and reuses the factorization for every step
         and all k components at once; "dense" rebuilds and solves the dense system at every step (the
         thesis's way, kept for comparison).
+    edge : (M, N, 8) float, optional
+        Where a curved clamped edge really is: theta along each stencil ray of every active node whose
+        neighbour on that ray is fixed (``solver.curved_edge``; ``edge_fractions_ellipse`` makes it).
+        None is the plain rule. Not combined with nonzero slopes. K is then not symmetric; the energy
+        is that of its symmetric part.
 
     Notes
     -----
@@ -83,6 +89,8 @@ class Stepper:
         normal: Any = None,
         active: Any = None,
         backend: Backend = "sparse",
+        *,
+        edge: Any = None,
     ) -> None:
         self.shape = check.grid_shape(shape)
         self.h = check.positive("h", h)
@@ -102,13 +110,14 @@ class Stepper:
             self.k = 3
         self.slopes, self.normal = check.slopes_and_normal(slopes, normal, self.k)
         self.mask = check.active_mask(active, self.shape)
+        self.edge = check.edge_with_slopes(edge, self.mask, self.slopes)
         self.scheme: str = scheme
         self.backend: str = backend
         self.coefficients = coefficients
         self.factorizations = 0
         self.solves = 0
         self._factors: OrderedDict[tuple, Any] = OrderedDict()
-        self.operator: Operator = assemble(self.shape, self.h, coefficients, self.mask)
+        self.operator: Operator = assemble(self.shape, self.h, coefficients, self.mask, edge=self.edge)
         self._g = slope_load(self.operator, self.h, coefficients, self.slopes, self.normal, self.k)
         if backend == "sparse":
             self._factor()
@@ -230,7 +239,7 @@ class Stepper:
         self._time_base, self._steps_at_base = self.time, self.steps_taken
         self.coefficients, self.dt = new_c, new_dt
         if stiffness_changed:
-            self.operator = assemble(self.shape, self.h, new_c, self.mask)
+            self.operator = assemble(self.shape, self.h, new_c, self.mask, edge=self.edge)
             self._g = slope_load(self.operator, self.h, new_c, self.slopes, self.normal, self.k)
         if old_rho == 0 and new_c.density > 0:
             self._a = self._consistent_acceleration(np.zeros_like(self._q))
@@ -290,7 +299,7 @@ class Stepper:
 
     def _dense_solve(self, rhs: np.ndarray) -> np.ndarray:
         """The thesis's way: assemble the system afresh and solve it densely."""
-        op = assemble(self.shape, self.h, self.coefficients, self.mask)
+        op = assemble(self.shape, self.h, self.coefficients, self.mask, edge=self.edge)
         a = op.K.toarray()
         a[np.diag_indices_from(a)] += _mass_and_damping_shift(self.coefficients, self.dt, self.scheme)
         return np.linalg.solve(a, rhs)
@@ -303,6 +312,8 @@ def static_solve(
     slopes: Any = (0, 0, 0, 0),
     normal: Any = None,
     active: Any = None,
+    *,
+    edge: Any = None,
 ) -> np.ndarray:
     """The equilibrium ``K q = f`` (t -> infinity) on a regular grid.
 
@@ -320,6 +331,8 @@ def static_solve(
         Needed when a slope is nonzero.
     active : (M, N) bool, optional
         Unknown nodes (None: every inner node).
+    edge : (M, N, 8) float, optional
+        Where a curved clamped edge really is (see ``Stepper``); None is the plain rule.
 
     Returns
     -------
@@ -342,7 +355,8 @@ def static_solve(
         raise SolverError(f"coefficients: expected solver.Coefficients, got {type(coefficients)}")
     s, nv = check.slopes_and_normal(slopes, normal, k)
     mask = check.active_mask(active, shape)
-    op = assemble(shape, h, coefficients, mask)
+    e = check.edge_with_slopes(edge, mask, s)
+    op = assemble(shape, h, coefficients, mask, edge=e)
     g = slope_load(op, h, coefficients, s, nv, k)
     rhs = field.reshape(-1, k)[op.index] + g
     q = _factorize(op.K).solve(rhs)

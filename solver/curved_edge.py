@@ -1,0 +1,219 @@
+"""A clamped edge that crosses the grid between nodes: where it is, and the ghosts that clamp it there.
+
+The edge is described per node and per stencil arm: ``edge[i, j, r]`` is the fraction theta in (0, 1]
+of the arm's step from the active node (i, j) to where the edge crosses ray r, for every ray whose
+first node is fixed (NaN or anything elsewhere: not read). The eight rays, in this order, are
+``RAYS``: -u, +u, -v, +v (one grid step h) and the diagonals -u-v, -u+v, +u-v, +u+v (one diagonal step
+h sqrt 2; theta is a fraction of that step). theta = 1 puts the edge on the fixed neighbour: the plain
+rule of DESIGN.md.
+
+Every value the 13-point stencil reads beyond the edge is a ghost extrapolated along the ray that
+reaches it, from the clamping at the true edge (q = 0 and zero slope along the ray at x = theta, x in
+units of the ray's step from the node A) and one active node on the ray:
+
+- one step on (x = 1; the four-point arms and the mixed term's corners): the *back* quadratic through
+  the node behind A, ``q(x) = q_B (x - theta)^2 / (1 + theta)^2``; its weight, off the diagonal, is
+  below 1 whatever theta, so these reaches (the mixed term's among them) leave the diagonal alone.
+  Where the node behind is fixed (the region is under two steps thick along the ray), the *front*
+  quadratic through A, ``q(x) = q_A (x - theta)^2 / theta^2``, with theta at least THETA_FRONT.
+- two steps on (x = 2, the axis rays only): the front quadratic, weight ``(2 - theta)^2 / theta^2`` on
+  the positive stencil weight b or d: it only adds to the diagonal, pinning q_A near 0 when the edge
+  is near A.
+
+Both are exact for a quadratic (ghost error O(h^3)), which gives second order overall, as the mirror
+ghost does on a straight edge. At theta = 1 the ghosts are 0 one step on and the mirror q_A two steps
+on: the plain rule is the case theta = 1, bit for bit (only rows with a theta < 1 are touched), and
+the ghosts are continuous in theta.
+
+Ghosts differ from row to row, so K is not symmetric where theta < 1. Its eigenvalues have positive
+real parts in every case tested (discs and ellipses with random centres, -2 sqrt(bd) < c <= 30 sqrt(bd));
+the sparse LU (with partial pivoting) solves it as it is.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numpy as np
+import scipy.sparse as sp
+
+from . import _validate as check
+from ._errors import SolverError
+from .coefficients import Coefficients
+
+#: The eight rays (di, dj) of ``edge[..., r]``: the four axis arms, then the four diagonals.
+RAYS = ((-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1))
+RAY_NAMES = ("-u", "+u", "-v", "+v", "-u-v", "-u+v", "+u-v", "+u+v")
+
+#: The front ghost one step on (used only with no node behind) takes theta as at least this.
+THETA_FRONT = 0.5
+#: theta is taken as at least this: the two-step weight (2 - theta)^2 / theta^2 stays below 4e4.
+THETA_MIN = 1e-2
+
+
+class EdgeFractions(NamedTuple):
+    """The active nodes of a region and where its edge crosses the stencil rays.
+
+    Attributes
+    ----------
+    active : (M, N) bool
+        Nodes strictly inside the region.
+    edge : (M, N, 8) float
+        theta along each ray of ``RAYS`` where the ray's first node is fixed, NaN elsewhere.
+    """
+
+    active: np.ndarray
+    edge: np.ndarray
+
+
+def edge_fractions_ellipse(
+    shape: tuple[int, int], h: float, center_uv: Any, radii: Any
+) -> EdgeFractions:
+    """Active nodes and edge fractions of the axis-aligned ellipse ``((u-cu)/a)^2 + ((v-cv)/b)^2 < 1``.
+
+    Node (i, j) sits at (u, v) = (i h, j h).
+
+    Parameters
+    ----------
+    shape : (M, N)
+    h : float
+        Grid spacing.
+    center_uv : (2,) float
+        The centre (cu, cv).
+    radii : float or (2,) float
+        The semi-axes (a, b) along u and v (one number: a disc).
+
+    Returns
+    -------
+    EdgeFractions
+
+    Raises
+    ------
+    SolverError
+        When the region reaches the outer ring of the grid or has no node inside.
+    """
+    m, n = check.grid_shape(shape)
+    h = check.positive("h", h)
+    center = np.asarray(center_uv, dtype=float).reshape(-1)
+    ab = np.broadcast_to(np.asarray(radii, dtype=float), (2,))
+    if center.shape != (2,) or not np.isfinite(center).all():
+        raise SolverError(f"center_uv={center_uv!r}: expected two finite numbers")
+    if not (np.isfinite(ab).all() and (ab > 0).all()):
+        raise SolverError(f"radii={radii!r}: expected one or two finite numbers > 0")
+    x = (np.arange(m)[:, None] * h - center[0]) / ab[0] + np.zeros((1, n))
+    y = (np.arange(n)[None, :] * h - center[1]) / ab[1] + np.zeros((m, 1))
+    level = x * x + y * y - 1.0
+    active = level < 0
+    if not active.any():
+        raise SolverError(f"center_uv={tuple(center)}, radii={tuple(ab)}: no grid node lies inside")
+    if active[0].any() or active[-1].any() or active[:, 0].any() or active[:, -1].any():
+        raise SolverError(
+            f"center_uv={tuple(center)}, radii={tuple(ab)}: the region reaches the outer ring of the "
+            f"{m} x {n} grid (h={h}); it must lie inside it"
+        )
+    edge = np.full((m, n, len(RAYS)), np.nan)
+    ii, jj = np.nonzero(active)
+    for r, (di, dj) in enumerate(RAYS):
+        crossing = ~active[ii + di, jj + dj]
+        p, q = ii[crossing], jj[crossing]
+        ex, ey = di * h / ab[0], dj * h / ab[1]
+        # (x + t ex)^2 + (y + t ey)^2 = 1 for t in (0, 1]; c < 0 inside, so one positive root
+        a2 = ex * ex + ey * ey
+        b1 = x[p, q] * ex + y[p, q] * ey
+        c0 = level[p, q]
+        disc = np.sqrt(b1 * b1 - a2 * c0)
+        safe = np.where(b1 >= 0, b1 + disc, 1.0)
+        t = np.where(b1 >= 0, -c0 / safe, (disc - b1) / a2)
+        edge[p, q, r] = np.clip(t, np.finfo(float).tiny, 1.0)
+    return EdgeFractions(active=active, edge=edge)
+
+
+def edge_fractions_circle(shape: tuple[int, int], h: float, center_uv: Any, radius: float) -> EdgeFractions:
+    """Active nodes and edge fractions of the disc ``|(u, v) - center_uv| < radius`` (see the ellipse)."""
+    return edge_fractions_ellipse(shape, h, center_uv, (radius, radius))
+
+
+def check_edge(edge: Any, mask: np.ndarray) -> np.ndarray | None:
+    """The (M, N, 8) float edge, checked where it is read (active node, fixed first node of the ray)."""
+    if edge is None:
+        return None
+    m, n = mask.shape
+    try:
+        e = np.asarray(edge, dtype=float)
+    except (TypeError, ValueError):
+        raise SolverError("edge: expected an (M, N, 8) array of numbers") from None
+    if e.shape != (m, n, len(RAYS)):
+        raise SolverError(
+            f"edge: expected shape {(m, n, len(RAYS))} (theta along the rays {', '.join(RAY_NAMES)}), "
+            f"got {e.shape}"
+        )
+    ii, jj = np.nonzero(mask)
+    for r, (di, dj) in enumerate(RAYS):
+        read = ~mask[ii + di, jj + dj]
+        theta = e[ii[read], jj[read], r]
+        bad = ~((theta > 0) & (theta <= 1))
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            i, j = int(ii[read][k]), int(jj[read][k])
+            raise SolverError(
+                f"edge[{i}, {j}, {r}]={theta[k]!r}: the node's neighbour toward {RAY_NAMES[r]} is fixed, so "
+                f"theta must be in (0, 1] ({int(bad.sum())} such value(s))"
+            )
+    return e
+
+
+def edge_correction(
+    shape: tuple[int, int], h: float, coefficients: Coefficients, mask: np.ndarray, edge: np.ndarray
+) -> sp.csr_matrix | None:
+    """What the curved-edge ghosts add to the plain-rule K (None when every read theta is 1).
+
+    For each active node A and ray e with a fixed first node and theta < 1, the ghosts at A + e and
+    (axis rays) A + 2 e replace the plain rule's 0 and mirror ``q_A``; the rows that read them are A
+    (reaches of one and two steps) and, for axis rays, the node A - e (a two-step reach onto A + e).
+    """
+    m, n = shape
+    b, c, d = coefficients.b, coefficients.c, coefficients.d
+    # stencil weights (before / h^4) of the one- and two-step reaches along each ray
+    reach1 = (-4 * b - 2 * c, -4 * b - 2 * c, -4 * d - 2 * c, -4 * d - 2 * c, c, c, c, c)
+    reach2 = (b, b, d, d, 0.0, 0.0, 0.0, 0.0)
+    local = np.full((m, n), -1, dtype=np.int64)
+    local[mask] = np.arange(int(mask.sum()))
+    ii, jj = np.nonzero(mask)
+    rows, cols, vals = [], [], []
+
+    def add(r, cidx, v):
+        keep = (r >= 0) & (cidx >= 0) & (v != 0)
+        rows.append(r[keep])
+        cols.append(cidx[keep])
+        vals.append(v[keep])
+
+    for r, (di, dj) in enumerate(RAYS):
+        theta = edge[ii, jj, r]
+        pick = ~mask[ii + di, jj + dj] & (theta < 1)
+        if not pick.any():
+            continue
+        pi, pj = ii[pick], jj[pick]
+        a = local[pi, pj]
+        behind = local[pi - di, pj - dj]  # -1 when the node behind is fixed
+        has = behind >= 0
+        t = np.maximum(theta[pick], THETA_MIN)
+        # one step on: the back ghost; with no node behind, the front one, its edge no nearer than THETA_FRONT
+        tf = np.maximum(t, THETA_FRONT)
+        alpha1 = np.where(has, 0.0, (1 - tf) ** 2 / tf**2)
+        beta1 = np.where(has, (1 - t) ** 2 / (1 + t) ** 2, 0.0)
+        w1, w2 = reach1[r], reach2[r]
+        add(a, a, w1 * alpha1)
+        add(a, behind, w1 * beta1)
+        if w2:
+            # two steps on: the front ghost (the mirror q_A at theta = 1, which the plain rule put in)
+            add(a, a, w2 * ((2 - t) ** 2 / t**2 - 1.0))
+            # the node behind reaches A + e in two steps: it reads the one-step ghost there
+            add(behind, a, w2 * alpha1)
+            add(behind, behind, w2 * beta1)
+    if not rows:
+        return None
+    count = int(mask.sum())
+    corr = sp.coo_matrix(
+        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(count, count)
+    )
+    return (corr / h**4).tocsr()
