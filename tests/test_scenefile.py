@@ -8,8 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from proxygrid import Force, Material, SceneError, load_mesh
-from proxygrid import load_scene
+from proxygrid import Force, Material, SceneError, load_mesh, load_scene
 from proxygrid.scenefile import Output, read_scene_file
 
 ROOT = Path(__file__).resolve().parents[1]

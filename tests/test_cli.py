@@ -1,0 +1,268 @@
+"""The proxygrid command line end to end: `python -m proxygrid ...` in a subprocess."""
+
+import errno
+import hashlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+
+from proxygrid import load_mesh
+from proxygrid.cli import main
+
+FORCE = ["--center", "0,0,0", "--direction", "0,0,-1", "--magnitude", "50", "--force-radius", "0.3",
+         "--deform-radius", "0.7", "--resolution", "9"]
+
+
+def write_sheet(path, n=9):
+    """A flat n x n lattice sheet in z = 0 on [-1, 1]^2, as OBJ."""
+    s = np.linspace(-1.0, 1.0, n)
+    x, y = np.meshgrid(s, s, indexing="ij")
+    idx = np.arange(n * n).reshape(n, n) + 1
+    a, b, c, d = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
+    lines = [f"v {p} {q} 0.0" for p, q in zip(x.ravel(), y.ravel(), strict=True)]
+    lines += [f"f {i} {j} {k}" for i, j, k in zip(a, b, c, strict=True)]
+    lines += [f"f {i} {j} {k}" for i, j, k in zip(a, c, d, strict=True)]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def proxygrid(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "proxygrid", *map(str, args)], capture_output=True, text=True,
+                          cwd=cwd, timeout=120)
+
+
+def digest(path):
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def assert_error_line(result, starts):
+    """Exit 2, nothing on stdout, one line on stderr: 'proxygrid: error: <file or option>: <problem>'."""
+    assert result.returncode == 2, result.stderr
+    assert "Traceback" not in result.stderr
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1, result.stderr
+    assert lines[0].startswith(f"proxygrid: error: {starts}"), lines[0]
+    return lines[0]
+
+
+@pytest.fixture
+def sheet(tmp_path):
+    return write_sheet(tmp_path / "sheet.obj")
+
+
+@pytest.fixture
+def scene(tmp_path, sheet):
+    path = tmp_path / "scene.toml"
+    path.write_text(textwrap.dedent("""
+        mesh = "sheet.obj"
+        frames = [1, 4]
+        [material]
+        damping = 2.0
+        [[force]]
+        center = [0, 0, 0]
+        direction = [0, 0, -1]
+        magnitude = {1 = 0, 3 = 50}
+        force_radius = 0.3
+        deform_radius = 0.7
+        [grid]
+        resolution = 9
+    """))
+    return path
+
+
+def test_help_is_fast_and_loads_no_mesh_or_render_library():
+    code = textwrap.dedent("""
+        import json, sys, time
+        t = time.perf_counter()
+        from proxygrid.cli import main
+        codes = [main(["--help"]), main(["run", "--help"]), main(["deform", "--help"]), main(["demo", "--help"])]
+        heavy = sorted({m.split(".")[0] for m in sys.modules} & {"pyvista", "vtk", "vtkmodules", "trimesh", "tqdm"})
+        print(json.dumps([codes, heavy, time.perf_counter() - t]), file=sys.stderr)
+    """)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    codes, heavy, seconds = json.loads(out.stderr.splitlines()[-1])
+    assert codes == [0, 0, 0, 0] and heavy == []
+    assert seconds < 5.0
+    assert "usage: proxygrid run" in out.stdout and "--deform-radius" in out.stdout
+    assert all(command in out.stdout.split("usage: proxygrid run")[0] for command in ("run", "deform", "demo"))
+
+
+def test_deform_static_writes_one_file_and_leaves_the_input_alone(tmp_path, sheet):
+    before = digest(sheet)
+    result = proxygrid("deform", sheet, *FORCE, "--out", tmp_path)  # --out is the mesh's own folder
+    assert result.returncode == 0, result.stderr
+    assert result.stderr == ""  # no progress bar when stderr is not a terminal
+    assert digest(sheet) == before
+    out = tmp_path / "sheet.static.obj"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sheet.obj", "sheet.static.obj"]
+    moved = load_mesh(out).vertices - load_mesh(sheet).vertices
+    assert moved[:, 2].min() < 0 and np.abs(moved[:, :2]).max() < 1e-12
+    assert "wrote 1 frame" in result.stdout and "solves 1" in result.stdout
+
+
+def test_deform_frames_and_run_write_zero_padded_frames(tmp_path, sheet, scene):
+    out = tmp_path / "deformed"
+    result = proxygrid("deform", sheet, *FORCE, "--frames", "1:3", "--density", "1", "--damping", "5",
+                       "--center", "-0.1,0,0", "--out", out)  # a negative vector, and a later flag wins
+    assert result.returncode == 0, result.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["sheet.0001.obj", "sheet.0002.obj", "sheet.0003.obj"]
+    first, last = (load_mesh(out / f"sheet.000{k}.obj").vertices for k in (1, 3))
+    assert np.array_equal(first, load_mesh(sheet).vertices)  # frame 1 = start_frame: the rest mesh
+    assert last[:, 2].min() < 0
+
+    out = tmp_path / "run"
+    result = proxygrid("run", scene, "--out", out, "--format", "ply", "--frames", "2:3")
+    assert result.returncode == 0, result.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["sheet.0002.ply", "sheet.0003.ply"]
+    assert "wrote 2 frames" in result.stdout
+
+
+def test_json_holds_every_frame_and_the_summary(tmp_path, scene):
+    report = tmp_path / "stats.json"
+    result = proxygrid("run", scene, "--out", tmp_path / "out", "--json", report, "--quiet")
+    assert result.returncode == 0, result.stderr
+    assert result.stdout == "" and result.stderr == ""
+    data = json.loads(report.read_text())
+    assert [f["number"] for f in data["frames"]] == [1, 2, 3, 4]
+    assert data["frames"][0]["file"].endswith("sheet.0001.obj")
+    rest, loaded = data["frames"][0]["stats"], data["frames"][-1]["stats"]
+    assert rest["solves"] == 0 and rest["skipped"]  # frame 1 is the rest mesh: no solve, and why
+    assert loaded["solves"] > 0 and loaded["skipped"] is None and loaded["substeps"] == 10
+    assert set(loaded["time"]) >= {"region", "projection", "grid", "factorization", "solve", "transfer"}
+    assert loaded["grids"][0]["shape"] == [9, 9]
+    summary = data["summary"]
+    assert summary["frames"] == 4
+    assert summary["solves"] == sum(f["stats"]["solves"] for f in data["frames"])
+    assert sum(summary["skipped"].values()) == sum(f["stats"]["skipped"] is not None for f in data["frames"])
+    assert summary["time"]["writing"] > 0 and summary["wall"] > 0
+
+
+def test_existing_frames_are_kept_without_overwrite(tmp_path, scene):
+    out = tmp_path / "out"
+    assert main(["run", str(scene), "--out", str(out), "--quiet"]) == 0
+    stamps = {p.name: (p.stat().st_mtime_ns, digest(p)) for p in out.iterdir()}
+    (out / "sheet.0001.obj").unlink()  # the first missing, a later one there: every path is checked
+    result = proxygrid("run", scene, "--out", out)
+    line = assert_error_line(result, f"{out / 'sheet.0002.obj'}: exists")
+    assert line.endswith("(and 2 more frame files); pass --overwrite to replace")
+    assert not (out / "sheet.0001.obj").exists()  # nothing was computed or written
+    assert main(["run", str(scene), "--out", str(out), "--overwrite", "--quiet"]) == 0
+    assert {p.name for p in out.iterdir()} == set(stamps)
+    assert all(digest(out / name) == d for name, (_, d) in stamps.items())  # the same frames again
+    assert all((out / name).stat().st_mtime_ns != t for name, (t, _) in stamps.items() if name != "sheet.0001.obj")
+
+
+def test_bad_input_is_one_error_line_without_traceback(tmp_path, sheet):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('mesh = "sheet.obj"\n[[force]]\nmagnitude = "big"\n')
+    assert_error_line(proxygrid("run", bad, "--out", tmp_path), f"{bad}: force[1]: missing center")
+    assert_error_line(proxygrid("deform", sheet, *FORCE, "--magnitude", "big", "--out", tmp_path),
+                      "--magnitude: expected a number, got 'big'")
+
+
+def test_bad_files_and_folders_name_the_path(tmp_path, sheet, scene, capsys):
+    def error(*args):
+        assert main([str(a) for a in args]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and err.startswith("proxygrid: error: "), err
+        return err[len("proxygrid: error: "):-1]
+
+    missing = tmp_path / "nope.toml"
+    assert error("run", missing, "--out", tmp_path) == f"{missing}: no such file"
+    assert error("deform", tmp_path / "nope.obj", *FORCE, "--out", tmp_path) == f"{tmp_path / 'nope.obj'}: no such file"
+    (tmp_path / "empty.obj").write_text("")
+    assert error("deform", tmp_path / "empty.obj", *FORCE, "--out", tmp_path / "o") == \
+        f"{(tmp_path / 'empty.obj').resolve()}: the file is empty"
+    not_a_folder = tmp_path / "file"
+    not_a_folder.write_text("")
+    assert error("run", scene, "--out", not_a_folder) == f"{not_a_folder}: exists and is not a folder"
+    assert error("run", scene, "--out", tmp_path / "o", "--json", tmp_path / "no" / "s.json") == \
+        f"{tmp_path / 'no' / 's.json'}: the folder {tmp_path / 'no'} does not exist"
+    no_frames = tmp_path / "noframes.toml"
+    no_frames.write_text('mesh = "sheet.obj"\n')
+    assert error("run", no_frames, "--out", tmp_path / "o").startswith("--frames: ")
+    assert error("run", no_frames, "--frames", "1:2").startswith("--out: required")
+    assert error("deform", sheet, *FORCE).startswith("--out: required")
+    assert error("deform", sheet, *FORCE[2:], "--out", tmp_path).startswith("--center: required")
+    assert error().startswith("COMMAND: required")
+
+
+@pytest.mark.parametrize("args, starts", [
+    (["--deform-radius", "-1"], "--deform-radius: must be > 0, got -1"),
+    (["--b", "-2"], "--b=-2.0: must be > 0"),
+    (["--c", "-9"], "--c=-9.0: must be > -2 sqrt(b d)"),
+    (["--fps", "0"], "--fps=0.0: expected a number > 0"),
+    (["--resolution", "3"], "--resolution=3: expected an integer >= 5"),
+    (["--resolution", "9.5"], "--resolution: expected an integer, got '9.5'"),
+    (["--scheme", "rk4"], "--scheme: invalid choice: 'rk4'"),
+    (["--u-axis", "1,0"], "--u-axis: expected X,Y,Z (three numbers), got '1,0'"),
+    (["--frames", "5:2"], "--frames: the last frame 2 comes before the first 5"),
+    (["--frames", "1:2", "--static"], "--static: not allowed with argument --frames"),
+    (["--format", "stl"], "--format: invalid choice: 'stl'"),
+    (["--nope"], "--nope: unknown option"),
+])
+def test_bad_options_name_the_flag(tmp_path, sheet, capsys, args, starts):
+    assert main(["deform", str(sheet), *FORCE, "--out", str(tmp_path / "out"), *args]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"proxygrid: error: {starts}"), err
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+def test_a_failing_write_is_an_error_line_and_leaves_no_partial_file(tmp_path, sheet, capsys, monkeypatch):
+    def full(fd):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr("proxygrid.meshio.os.fsync", full)
+    out = tmp_path / "out"
+    assert main(["deform", str(sheet), *FORCE, "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err == f"proxygrid: error: {out / 'sheet.static.obj'}: cannot write: No space left on device\n"
+    assert list(out.iterdir()) == []
+
+
+def test_an_interrupted_run_exits_130_and_leaves_only_whole_frames(tmp_path):
+    mesh = write_sheet(tmp_path / "sheet.obj", n=25)
+    scene = tmp_path / "slow.toml"
+    scene.write_text(textwrap.dedent("""
+        mesh = "sheet.obj"
+        frames = [1, 400]
+        dt = 0.0002
+        [[force]]
+        center = {1 = [-0.5, 0, 0], 400 = [0.5, 0, 0]}
+        direction = [0, 0, -1]
+        magnitude = 50
+        force_radius = 0.3
+        deform_radius = 0.6
+        [grid]
+        resolution = 17
+    """))
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "proxygrid", "run", str(scene), "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not (out / "sheet.0003.obj").exists():
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr and stderr.startswith("proxygrid: interrupted")
+    names = sorted(p.name for p in out.iterdir())
+    assert 3 <= len(names) < 400
+    assert names == [f"sheet.{k:04d}.obj" for k in range(1, len(names) + 1)]  # no temporary file
+    n = len(load_mesh(mesh).vertices)
+    assert all(len(load_mesh(out / name).vertices) == n for name in names)
+
+
+def test_demo_runs_the_demo_scene(tmp_path):
+    out = tmp_path / "demo"
+    result = proxygrid("demo", "--out", out, "--frames", "1:2", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["sheet.0001.obj", "sheet.0002.obj"]
+    assert f"demo frames are in {out}" in result.stdout
