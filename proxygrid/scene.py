@@ -60,9 +60,10 @@ class Frame:
     ----------
     number : int
     vertices : (n, 3) float
-        Deformed vertices in the input's vertex order.
+        Deformed vertices in the input's vertex order (read-only: frames that did not change share
+        their arrays; copy before editing).
     displacement : (n, 3) float
-        ``vertices`` minus the rest positions.
+        ``vertices`` minus the rest positions (read-only).
     stats : dict
         "solves", "factorizations", "substeps" (counts for this frame), "skipped" (None, or why the
         frame needed no solve), "time" (seconds by stage: region, projection, grid, factorization,
@@ -303,8 +304,14 @@ class Scene:
         self._spheres: list[ForceState] = []
         self._disp = np.zeros((w, 3))
         self._vel = np.zeros((w, 3))
+        self._ids = np.zeros(0, dtype=np.int64)  # welded vertices that may be nonzero in _disp, _vel
         self._peak = 0.0
         self._last: Frame | None = None
+        rest = self.mesh.vertices.copy()
+        rest.flags.writeable = False
+        zero = np.zeros_like(rest)
+        zero.flags.writeable = False
+        self._arrays = (rest, zero)  # the last frame's (vertices, displacement), shared while unchanged
 
     def _record(self, frame: Frame) -> Frame:
         s = frame.stats
@@ -327,8 +334,7 @@ class Scene:
             "time": dict.fromkeys(STAGES, 0.0),
             "grids": [],
         }
-        v = self.mesh.vertices.copy()
-        return Frame(k, v, np.zeros_like(v), stats)
+        return Frame(k, *self._arrays, stats)
 
     def _proxies(self, spheres: list[ForceState], *, wake: bool, timings: dict) -> list[ProxyGrid]:
         spacing = self.spacing
@@ -352,10 +358,12 @@ class Scene:
         """The previous frame's spheres that still hold a displaced or moving vertex."""
         if not self._spheres or self._peak == 0:
             return []
-        moving = np.maximum(
-            np.linalg.norm(self._disp, axis=1), np.linalg.norm(self._vel, axis=1) / self.fps
+        ids = self._ids
+        moving = np.zeros(len(self._disp), dtype=bool)
+        moving[ids] = np.maximum(
+            np.linalg.norm(self._disp[ids], axis=1), np.linalg.norm(self._vel[ids], axis=1) / self.fps
         ) > tol
-        if not moving.any():
+        if not moving[ids].any():
             return []
         tree = self._prep.tree
         keep = []
@@ -429,8 +437,11 @@ class Scene:
                 group.spheres = g_spheres  # same places; magnitudes and directions of this frame
             groups[key] = group
 
-        disp = np.zeros_like(self._disp)
-        vel = np.zeros_like(self._vel)
+        # the previous frame's field is read by the carry above; from here on it is this frame's
+        disp, vel = self._disp, self._vel
+        disp[self._ids] = 0.0
+        vel[self._ids] = 0.0
+        touched = []
         for group in groups.values():
             for patch in group.patches:
                 st, proxy = patch.stepper, patch.proxy
@@ -487,13 +498,21 @@ class Scene:
                     ids = proxy.moved
                     disp[ids] += proxy.W @ st.displacement.reshape(-1, 3)
                     vel[ids] += proxy.W @ st.velocity.reshape(-1, 3)
+                    touched.append(ids)
                 timings["transfer"] += time.perf_counter() - t3
 
         self._groups = groups
         self._spheres = spheres
-        self._disp, self._vel = disp, vel
-        self._peak = max(self._peak, float(np.linalg.norm(disp, axis=1).max()) if len(disp) else 0.0)
+        ids = np.unique(np.concatenate(touched)) if touched else np.zeros(0, dtype=np.int64)
+        changed = bool(counts["solves"]) or ids.size != self._ids.size or not np.array_equal(ids, self._ids)
+        self._ids = ids
+        if ids.size:
+            self._peak = max(self._peak, float(np.linalg.norm(disp[ids], axis=1).max()))
         self._current = k
+        if changed:
+            t4 = time.perf_counter()
+            self._arrays = self._output(ids)
+            timings["transfer"] += time.perf_counter() - t4
 
         if counts["solves"]:
             skipped = None
@@ -501,7 +520,6 @@ class Scene:
             skipped = SKIP_REST
         else:
             skipped = "; ".join(sorted(reasons)) or SKIP_REST
-        d = self.mesh.unweld(disp)
         stats = {
             "solves": int(counts["solves"]),
             "factorizations": int(counts["factorizations"]),
@@ -510,7 +528,21 @@ class Scene:
             "time": timings,
             "grids": [p.proxy for g in groups.values() for p in g.patches],
         }
-        return Frame(k, self.mesh.vertices + d, d, stats)
+        return Frame(k, *self._arrays, stats)
+
+    def _output(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(vertices, displacement) in the input's vertex order, read-only, from the welded field."""
+        weld = self.mesh.weld_index
+        mark = np.zeros(len(self._disp), dtype=bool)
+        mark[ids] = True
+        loaded = np.flatnonzero(mark[weld])
+        d = np.zeros_like(self.mesh.vertices)
+        d[loaded] = self._disp[weld[loaded]]
+        v = self.mesh.vertices.copy()
+        v[loaded] += d[loaded]
+        v.flags.writeable = False
+        d.flags.writeable = False
+        return v, d
 
     def _restep(self, old: Stepper, proxy: ProxyGrid, coefficients: Coefficients, slopes) -> Stepper:
         """A stepper with new slopes, carrying the state of the old one."""
