@@ -16,11 +16,14 @@ units of the ray's step from the node A) and one active node on the ray:
   below 1 whatever theta, so these reaches (the mixed term's among them) leave the diagonal alone.
   Where the node behind is fixed (the region is under two steps thick along the ray), the *front*
   quadratic through A, ``q(x) = q_A (x - theta)^2 / theta^2``, with theta at least THETA_FRONT.
-- two steps on (x = 2, the axis rays only): the front quadratic, weight ``(2 - theta)^2 / theta^2`` on
-  the positive stencil weight b or d: it only adds to the diagonal, pinning q_A near 0 when the edge
-  is near A.
+- two steps on (x = 2, the axis rays only): through A. At theta = 1 the front quadratic, ``q_A (2 -
+  theta)^2 / theta^2`` (the mirror q_A); for theta <= 1 - CUBIC_RAMP the front cubic through A and B,
+  ``(2 - theta)^2 (3 q_A / theta^2 - 2 q_B / (1 + theta)^2)``; linearly blended in between (the
+  quadratic alone with no node behind). Its large weight is on q_A times the positive stencil weight b
+  or d: it only adds to the diagonal, pinning q_A near 0 when the edge is near A. (The cubic halves the
+  error of the quadratic on these plates; one step on it gains little, and is left quadratic.)
 
-Both are exact for a quadratic (ghost error O(h^3)), which gives second order overall, as the mirror
+All are exact for a quadratic (ghost error O(h^3)), which gives second order overall, as the mirror
 ghost does on a straight edge. At theta = 1 the ghosts are 0 one step on and the mirror q_A two steps
 on: the plain rule is the case theta = 1, bit for bit (only rows with a theta < 1 are touched), and
 the ghosts are continuous in theta.
@@ -47,8 +50,11 @@ RAY_NAMES = ("-u", "+u", "-v", "+v", "-u-v", "-u+v", "+u-v", "+u+v")
 
 #: The front ghost one step on (used only with no node behind) takes theta as at least this.
 THETA_FRONT = 0.5
-#: theta is taken as at least this: the two-step weight (2 - theta)^2 / theta^2 stays below 4e4.
+#: theta is taken as at least this: the two-step weight on q_A, at most 3 (2 - theta)^2 / theta^2,
+#: stays below 1.2e5.
 THETA_MIN = 1e-2
+#: The two-step ghost is the front quadratic at theta = 1 and the front cubic for theta <= 1 - this.
+CUBIC_RAMP = 0.5
 
 
 class EdgeFractions(NamedTuple):
@@ -205,8 +211,11 @@ def edge_correction(
         add(a, a, w1 * alpha1)
         add(a, behind, w1 * beta1)
         if w2:
-            # two steps on: the front ghost (the mirror q_A at theta = 1, which the plain rule put in)
-            add(a, a, w2 * ((2 - t) ** 2 / t**2 - 1.0))
+            # two steps on: the front ghost, the mirror q_A at theta = 1, which the plain rule put in
+            # (the front quadratic through A blended, away from theta = 1, into the cubic through A and B)
+            kappa = np.where(has, np.clip((1 - t) / CUBIC_RAMP, 0.0, 1.0), 0.0)
+            add(a, a, w2 * ((2 - t) ** 2 / t**2 * (1 + 2 * kappa) - 1.0))
+            add(a, behind, w2 * (-2 * kappa) * (2 - t) ** 2 / (1 + t) ** 2)
             # the node behind reaches A + e in two steps: it reads the one-step ghost there
             add(behind, a, w2 * alpha1)
             add(behind, behind, w2 * beta1)
