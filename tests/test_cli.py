@@ -185,6 +185,8 @@ def test_bad_files_and_folders_name_the_path(tmp_path, sheet, scene, capsys):
     assert error("run", scene, "--out", not_a_folder) == f"{not_a_folder}: exists and is not a folder"
     assert error("run", scene, "--out", tmp_path / "o", "--json", tmp_path / "no" / "s.json") == \
         f"{tmp_path / 'no' / 's.json'}: the folder {tmp_path / 'no'} does not exist"
+    under_a_file = not_a_folder / "sub"
+    assert error("run", scene, "--out", under_a_file) == f"{under_a_file}: cannot write there: Not a directory"
     no_frames = tmp_path / "noframes.toml"
     no_frames.write_text('mesh = "sheet.obj"\n')
     assert error("run", no_frames, "--out", tmp_path / "o").startswith("--frames: ")
@@ -244,18 +246,20 @@ def test_an_interrupted_run_exits_130_and_leaves_only_whole_frames(tmp_path):
         resolution = 17
     """))
     out = tmp_path / "out"
+    # (a shell that starts pytest in the background may have it ignore SIGINT; the child must not)
     proc = subprocess.Popen([sys.executable, "-m", "proxygrid", "run", str(scene), "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and not (out / "sheet.0003.obj").exists():
+    while time.monotonic() < deadline and proc.poll() is None and not (out / "sheet.0003.obj").exists():
         time.sleep(0.02)
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == 130, stderr
-    assert "Traceback" not in stderr and stderr.startswith("proxygrid: interrupted")
     names = sorted(p.name for p in out.iterdir())
-    assert 3 <= len(names) < 400
-    assert names == [f"sheet.{k:04d}.obj" for k in range(1, len(names) + 1)]  # no temporary file
+    assert proc.returncode == 130, (stderr, names)
+    assert "Traceback" not in stderr and stderr.startswith("proxygrid: interrupted"), stderr
+    assert 3 <= len(names) < 400, names
+    assert names == [f"sheet.{k:04d}.obj" for k in range(1, len(names) + 1)], names  # no temporary file
     n = len(load_mesh(mesh).vertices)
     assert all(len(load_mesh(out / name).vertices) == n for name in names)
 
@@ -266,3 +270,12 @@ def test_demo_runs_the_demo_scene(tmp_path):
     assert result.returncode == 0, result.stderr
     assert sorted(p.name for p in out.iterdir()) == ["sheet.0001.obj", "sheet.0002.obj"]
     assert f"demo frames are in {out}" in result.stdout
+
+
+def test_negative_values_after_flags(tmp_path, sheet, capsys):
+    out = tmp_path / "out"
+    args = ["deform", str(sheet), *FORCE, "--magnitude", "-50", "--center", "-0.1,0,0", "--u-axis", "-1,0,0"]
+    assert main([*args, "--out", str(out), "--json", str(tmp_path / "s.json"), "--quiet"]) == 0
+    moved = load_mesh(out / "sheet.static.obj").vertices - load_mesh(sheet).vertices
+    assert moved[:, 2].max() > 0  # a negative magnitude pulls
+    assert json.loads((tmp_path / "s.json").read_text())["static"] is True
