@@ -15,7 +15,7 @@ n the normal: every edge of the active region is clamped, with the given slope a
 
 Curved edge (optional, ``edge=``): an (M, N, 8) array of the fraction theta in (0, 1] of a step from
 each boundary node to where the edge crosses each stencil ray (-u, +u, -v, +v, then the diagonals
--u-v, -u+v, +u-v, +u+v). Reads beyond the edge are then quadratic ghosts through q = 0 and zero slope
+-u-v, -u+v, +u-v, +u+v). Reads beyond the edge are then polynomial ghosts through q = 0 and zero slope
 at the true edge (``solver.curved_edge``), second order where the staircase is first; K is then not
 symmetric. theta = 1 everywhere is the rule above, bit for bit. ``edge_fractions_ellipse`` (and
 ``edge_fractions_circle``) make the mask and the fractions of an ellipse (a disc).
