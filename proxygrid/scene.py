@@ -67,7 +67,8 @@ class Frame:
     stats : dict
         "solves", "factorizations", "substeps" (counts for this frame), "skipped" (None, or why the
         frame needed no solve), "time" (seconds by stage: region, projection, grid, factorization,
-        solve, transfer) and "grids" (the proxy grids in use).
+        solve, transfer), "grids" (the proxy grids in use) and "grid_displacement" (each grid's
+        (M, N, 3) node displacement as solved).
     """
 
     number: int
@@ -258,18 +259,20 @@ class Scene:
         states = [s for s in (f.at(k) for f in self.forces) if s.on]
         disp = np.zeros_like(self._prep.vertices)
         solves = 0
-        grids = []
+        grids, grid_disp = [], []
         for group in group_forces(states):
             g_states = [states[i] for i in group]
             for proxy in self._proxies(g_states, wake=False, timings=timings):
                 grids.append(proxy)
                 load = proxy.load(g_states)
                 if not load.any() and not any(mat.slopes):
+                    grid_disp.append(np.zeros(proxy.shape + (3,)))
                     continue
                 t0 = time.perf_counter()
                 q = static_solve(load, proxy.h, coefficients, mat.slopes, proxy.normal, proxy.active)
                 t1 = time.perf_counter()
                 disp[proxy.moved] += proxy.W @ q.reshape(-1, 3)
+                grid_disp.append(q)
                 timings["solve"] += t1 - t0
                 timings["transfer"] += time.perf_counter() - t1
                 solves += 1
@@ -280,6 +283,7 @@ class Scene:
             "skipped": None if solves else SKIP_REST,
             "time": timings,
             "grids": grids,
+            "grid_displacement": grid_disp,
         }
         d = self.mesh.unweld(disp)
         return Frame(int(frame), self.mesh.vertices + d, d, stats)
@@ -333,6 +337,7 @@ class Scene:
             "skipped": SKIP_START,
             "time": dict.fromkeys(STAGES, 0.0),
             "grids": [],
+            "grid_displacement": [],
         }
         return Frame(k, *self._arrays, stats)
 
@@ -527,6 +532,7 @@ class Scene:
             "skipped": skipped,
             "time": timings,
             "grids": [p.proxy for g in groups.values() for p in g.patches],
+            "grid_displacement": [p.stepper.displacement for g in groups.values() for p in g.patches],
         }
         return Frame(k, *self._arrays, stats)
 
