@@ -18,7 +18,7 @@ from scipy.sparse import csgraph
 from scipy.sparse.linalg import splu
 
 from ._errors import ProxygridError
-from .tutte import mean_value_embedding
+from .tutte import _boundary, _ranks_to_end, mean_value_embedding
 
 __all__ = [
     "AXIS_TOL",
@@ -454,6 +454,193 @@ def _lscm_local(patch: _Patch, pins: tuple[int, int]) -> np.ndarray:
     return uv * np.sqrt(patch.area.sum() / abs(signed))
 
 
+# --------------------------------------------------------------------------- boundary first
+
+#: Weight, relative to the mean diagonal, that keeps the outer ring's log scale factors near
+#: their per-edge extrapolation while they are fitted to the fluxes of the cut (see `_ring_u`).
+RING_REG = 1e-2
+#: A cut point closer to its inside vertex than this fraction of the edge counts as this close.
+CUT_TOL = 1e-6
+
+
+class _Spheres(NamedTuple):
+    centers: np.ndarray  # (s, 3)
+    radii: np.ndarray  # (s,)
+
+
+def _as_spheres(spheres) -> _Spheres:
+    try:
+        c, r = spheres
+        c = np.asarray(c, dtype=np.float64).reshape(-1, 3)
+        r = np.asarray(r, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise ProxygridError(
+            f"spheres: expected (centers (s, 3), radii (s,)), got {spheres!r}"
+        ) from exc
+    if len(c) != len(r) or len(r) == 0 or not (np.isfinite(c).all() and (r > 0).all()):
+        raise ProxygridError(
+            f"spheres: expected s >= 1 finite centers and as many positive radii, got "
+            f"{len(c)} centers and radii {r.tolist()}"
+        )
+    return _Spheres(c, r)
+
+
+def _spd_lu(a: sp.spmatrix):
+    return splu(
+        a.tocsc(), permc_spec="COLAMD", diag_pivot_thresh=0.0,
+        options={"SymmetricMode": True},
+    )
+
+
+def _bff_local(patch: _Patch, spheres: _Spheres | None) -> np.ndarray | None:
+    """Boundary-first flattening (Sawhney and Crane 2017) of a disk-like patch, or None.
+
+    The log scale factor u solves the cotan-Laplace equation A u = -Omega (angle defects) inside,
+    with u = 0 on the border: on the patch's border, or with `spheres` where the surface leaves
+    them (`_sphere_u`). The border is laid out with lengths e^u l and turning angles k + (A u)_B,
+    closed with the least change of lengths, and extended harmonically. None for a patch that is
+    not a disk with one border loop, or has faces of zero area.
+    """
+    pts, fc = patch.points, patch.faces
+    k = len(pts)
+    if patch.degenerate.any():
+        return None
+    edges = _boundary(fc)
+    if len(edges) < 3 or np.bincount(edges[:, 0], minlength=k).max() > 1:
+        return None
+    graph = sp.csr_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(k, k))
+    labels = csgraph.connected_components(graph, directed=False)[1]
+    if np.unique(labels[edges[:, 0]]).size != 1:
+        return None
+    n_edges = (3 * len(fc) + len(edges)) // 2
+    if k - n_edges + len(fc) != 1:  # a disk: Euler characteristic 1
+        return None
+    loop = _ranks_to_end(edges, k)  # border vertices in the order of the half-edges
+    on_border = np.zeros(k, dtype=bool)
+    on_border[loop] = True
+
+    # corner angles and cotangents; corner j of a face is opposite the edge (j + 1, j + 2)
+    angles, cots = np.empty((len(fc), 3)), np.empty((len(fc), 3))
+    for j in range(3):
+        p = pts[fc[:, j]]
+        a, b = pts[fc[:, (j + 1) % 3]] - p, pts[fc[:, (j + 2) % 3]] - p
+        dot = np.einsum("ij,ij->i", a, b)
+        s = np.sqrt(np.einsum("ij,ij->i", (c := _cross(a, b)), c))
+        angles[:, j], cots[:, j] = np.arctan2(s, dot), dot / s
+    ei, ej = fc[:, [1, 2, 0]].ravel(), fc[:, [2, 0, 1]].ravel()
+    lo, hi = np.minimum(ei, ej), np.maximum(ei, ej)
+    keys, inv = np.unique(lo * k + hi, return_inverse=True)
+    w = np.bincount(inv.ravel(), weights=0.5 * cots.ravel())  # cotan weight per edge
+    ea, eb = keys // k, keys % k
+    off = sp.csr_matrix((np.concatenate([-w, -w]), (np.concatenate([ea, eb]),
+                                                     np.concatenate([eb, ea]))), shape=(k, k))
+    lap = (off + sp.diags(-np.asarray(off.sum(axis=1)).ravel())).tocsr()
+    angle_sum = np.bincount(fc.ravel(), weights=angles.ravel(), minlength=k)
+    defect = np.where(on_border, np.pi, 2 * np.pi) - angle_sum
+
+    inner = np.flatnonzero(~on_border)
+    lap_i = lap[inner]
+    a_ii, a_ib = lap_i[:, inner], lap_i[:, loop]
+    lu = _spd_lu(a_ii)
+    if spheres is None:
+        u_b = np.zeros(len(loop))
+    else:
+        u_b = _sphere_u(pts, lap, ea, eb, w, defect, on_border, spheres)[loop]
+    u = np.zeros(k)
+    u[loop] = u_b
+    u[inner] = lu.solve(-defect[inner] - a_ib @ u_b)
+    turn = defect[loop] + (lap @ u)[loop]  # the target border's turning angles, summing to 2 pi
+    nxt = np.roll(loop, -1)
+    length = np.exp(0.5 * (u_b + u[nxt])) * np.linalg.norm(pts[nxt] - pts[loop], axis=1)
+    phi = np.concatenate([[0.0], np.cumsum(turn[1:])])  # direction of border edge loop[j] -> nxt
+    t = np.vstack([np.cos(phi), np.sin(phi)])
+    # close the polygon with the least change of lengths, sum (l - length)^2 / length
+    lam = np.linalg.solve((t * length) @ t.T, t @ length)
+    length = length - length * (t.T @ lam)
+    uv = np.zeros((k, 2))
+    uv[loop] = np.vstack([[0.0, 0.0], np.cumsum((length * t).T, axis=0)[:-1]])
+    uv[inner] = lu.solve(-(a_ib @ uv[loop]))
+    if not np.isfinite(uv).all():
+        return None
+    if spheres is None:
+        signed = _signed_areas(uv, fc).sum()
+        if not signed > 0:
+            return None
+        uv = uv * np.sqrt(patch.area.sum() / signed)
+    return uv
+
+
+def _sphere_u(pts, lap, ea, eb, w, defect, on_border, spheres: _Spheres) -> np.ndarray:
+    """Log scale factors (k,) with u = 0 where the surface leaves the spheres.
+
+    On the vertices inside: A u = -Omega, each edge to an outside vertex cut where it leaves the
+    spheres (at the fraction t from its inside end) and u = 0 there by a ghost value (a
+    Shortley-Weller row: w (u_i - u_j) becomes w u_i / t), and u = 0 on the mesh's own border.
+    On the outside vertices (the one ring of faces beyond, up to the patch's border): values that
+    give the inside vertices the same fluxes through the cut (so that the Dirichlet problem on
+    the whole patch with them on its border has the same solution inside), kept near the linear
+    extrapolation of each cut edge.
+    """
+    k = len(pts)
+    c, r = spheres
+    d2 = np.einsum("vsk,vsk->vs", (dv := pts[:, None, :] - c[None]), dv)
+    inside = (d2 < r**2).any(axis=1)
+    cut = inside[ea] != inside[eb]
+    i = np.where(inside[ea], ea, eb)[cut]
+    j = np.where(inside[ea], eb, ea)[cut]
+    wc = w[cut]
+    # fraction along i -> j where the edge leaves the union of the spheres (each sphere holding i)
+    p, q = pts[i], pts[j]
+    e = q - p
+    ee = np.einsum("ij,ij->i", e, e)
+    frac = np.zeros(len(i))
+    for cs, rs in zip(c, r, strict=True):
+        f = p - cs
+        fe = np.einsum("ij,ij->i", f, e)
+        ff = np.einsum("ij,ij->i", f, f) - rs * rs
+        root = (-fe + np.sqrt(np.maximum(fe * fe - ee * ff, 0.0))) / ee
+        frac = np.maximum(frac, np.where(ff < 0, root, 0.0))
+    frac = np.clip(frac, CUT_TOL, 1.0)
+
+    free = np.flatnonzero(inside & ~on_border)
+    col = np.full(k, -1, dtype=np.int64)
+    col[free] = np.arange(len(free))
+    own = col[i] >= 0
+    w_pos = np.maximum(wc, 0.0)  # a negative weight would make the ghost row indefinite
+    ghost = np.bincount(col[i[own]], weights=(w_pos / frac - wc)[own], minlength=len(free))
+    u = np.zeros(k)
+    if len(free):
+        u[free] = _spd_lu(lap[free][:, free] + sp.diags(ghost)).solve(-defect[free])
+
+    out = np.flatnonzero(~inside)
+    if len(out) == 0:
+        return u
+    # per-edge linear extrapolation through the cut, least squares per outside vertex
+    num = np.bincount(j, weights=-frac * (1 - frac) * u[i], minlength=k)[out]
+    den = np.bincount(j, weights=frac * frac, minlength=k)[out]
+    u_lin = num / np.where(den > 0, den, 1.0)
+    # flux match on each free inside vertex i: sum_j w_ij u_j = sum_j (w_ij - w+_ij / t_ij) u_i
+    ocol = np.full(k, -1, dtype=np.int64)
+    ocol[out] = np.arange(len(out))
+    rows, rix = np.unique(col[i[own]], return_inverse=True)
+    fit = sp.csr_matrix((wc[own], (rix, ocol[j[own]])), shape=(len(rows), len(out)))
+    rhs = np.bincount(rix, weights=((wc - w_pos / frac) * u[i])[own], minlength=len(rows))
+    normal = (fit.T @ fit).tocsc()
+    reg = RING_REG * max(float(normal.diagonal().mean()), 1e-300)
+    u[out] = _spd_lu(normal + reg * sp.identity(len(out))).solve(fit.T @ rhs + reg * u_lin)
+    return u
+
+
+def _conformal_local(patch: _Patch, spheres: _Spheres | None) -> np.ndarray:
+    """Boundary-first flattening where it applies and does not fold, else the LSCM."""
+    uv = _bff_local(patch, spheres)
+    if uv is not None:
+        flipped = _flipped(_signed_areas(uv, patch.faces))
+        if not flipped.any():
+            return uv
+    return _lscm_local(patch, _default_pins(patch))
+
+
 def _closest_point(p: np.ndarray, patch: _Patch) -> tuple[int, np.ndarray]:
     """The face nearest to p and the barycentric coordinates of the closest point on it."""
     # Only faces that may hold a point closer than the nearest vertex are examined.
@@ -714,6 +901,7 @@ def flatten(
     center,
     method: Method = "conformal",
     u_axis=None,
+    spheres=None,
 ) -> Flattening:
     """Flatten one connected piece of a patch, centred on a point and turned to an axis.
 
@@ -736,12 +924,23 @@ def flatten(
     center : (3,) float
         The force center; it may lie off the surface.
     method : {"conformal", "planar"}
-        The map to try first: the least-squares conformal map (`lscm`, scaled to the 3D area) or
-        the projection on the fitted plane (`planar`, lengths in the plane kept).
+        The map to try first: the conformal map or the projection on the fitted plane (`planar`,
+        lengths in the plane kept). The conformal map is the one that keeps lengths along the
+        region's border (boundary-first flattening with zero log scale factor on the border,
+        Sawhney and Crane 2017): it is well posed, so it converges to the surface's own map as the
+        mesh is refined, whatever its triangulation. A patch that is not a disk, has faces of zero
+        area or whose map folds gets the least-squares conformal map (`lscm`) instead, scaled to
+        the 3D area.
     u_axis : (3,) float, optional
         The 3D direction that +u follows. Default: the world axis x, y or z least aligned with
         the patch normal (smallest absolute component of `normal`; x before y before z on a tie;
         the next one should its tangent part at the center vanish).
+    spheres : ((s, 3) float, (s,) float), optional
+        Centers and radii of the region the patch was gathered for (the faces with a vertex
+        inside). With them the conformal map keeps lengths where the surface leaves the union of
+        the spheres (its log scale factor is 0 there) and is not rescaled, so the map of the part
+        inside does not depend on how far the patch's outer ring of faces reaches. Without them,
+        lengths are kept along the patch's border and the map is scaled to the 3D area.
 
     Returns
     -------
@@ -762,6 +961,7 @@ def flatten(
         raise ProxygridError("u_axis: expected a nonzero direction, got [0, 0, 0]")
     if method not in _METHODS:
         raise ProxygridError(f"method: expected one of {_METHODS}, got {method!r}")
+    sph = None if spheres is None else _as_spheres(spheres)
 
     o = _orient(f)
     if o.n_nonmanifold:
@@ -778,7 +978,7 @@ def flatten(
     patch = _patch(v, o.faces)
 
     makers = {
-        "conformal": lambda: _lscm_local(patch, _default_pins(patch)),
+        "conformal": lambda: _conformal_local(patch, sph),
         "planar": lambda: _planar_local(patch),
         "mean-value": lambda: mean_value_embedding(patch.points, patch.faces, c),
     }

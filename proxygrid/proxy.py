@@ -142,7 +142,8 @@ def build_proxy(
     centers = np.array([s.center for s in forces])
     radii = np.array([s.deform_radius for s in forces])
     anchor = centers.mean(axis=0)
-    fl = flatten(points, piece.faces, center=anchor, method=projection, u_axis=u_axis)
+    fl = flatten(points, piece.faces, center=anchor, method=projection, u_axis=u_axis,
+                 spheres=(centers, radii) if region == "sphere" else None)
     flattened = time.perf_counter()
     uv = fl.uv
     # each force center's (u,v): that of its nearest piece vertex, shifted by the in-plane offset
