@@ -193,7 +193,8 @@ def build_parser() -> argparse.ArgumentParser:
     scene.add_argument("--scheme", choices=("euler", "newmark"), help="time scheme (default euler)")
     scene.add_argument("--resolution", type=_integer, metavar="N", help="proxy-grid nodes per side (default 33)")
     scene.add_argument("--spacing", type=_number, metavar="H", help="proxy-grid spacing instead of --resolution")
-    scene.add_argument("--projection", choices=("conformal", "planar"), help="(u,v) flattening (default conformal)")
+    scene.add_argument("--projection", choices=("conformal", "planar", "boundary-first"),
+                       help="(u,v) flattening (default conformal)")
     scene.add_argument("--region", choices=("sphere", "box"), help="region that moves (default sphere)")
     scene.add_argument("--u-axis", type=_vector, metavar="X,Y,Z", help="3D direction the grid's u follows")
     _output_options(deform, out_help="output folder, created if missing (required)")

@@ -16,7 +16,7 @@ from .model import Force, ForceState, Material
 from .proxy import Projection, ProxyGrid, RegionKind, build_proxy
 from .region import PreparedMesh, Sphere, select_pieces, vertices_in_spheres
 
-PROJECTIONS = ("conformal", "planar")
+PROJECTIONS = ("conformal", "planar", "boundary-first")
 REGIONS = ("sphere", "box")
 
 #: The box region's patch is gathered from the ball around its square, this much wider.
@@ -163,8 +163,10 @@ def deform(
         Proxy-grid nodes per side (default 33).
     spacing : float, optional
         The grid spacing h instead of a resolution.
-    projection : {"conformal", "planar"}
-        The (u,v) flattening of each region: least-squares conformal (default) or the fitted plane.
+    projection : {"conformal", "planar", "boundary-first"}
+        The (u,v) flattening of each region: least-squares conformal (default), the fitted plane
+        (faster, for flat regions), or the boundary-first conformal map (lengths kept where the
+        surface leaves the sphere: the same map whatever the mesh density, at some extra cost).
     region : {"sphere", "box"}
         The deformation sphere (default), or the thesis's square on the projection.
     u_axis : (3,) float, optional
@@ -217,6 +219,14 @@ def deform(
             load = proxy.load(group_states)
             if not load.any() and not any(mat.slopes):
                 continue
-            q = static_solve(load, proxy.h, static, slopes=mat.slopes, normal=proxy.normal, active=proxy.active)
+            q = static_solve(
+                load,
+                proxy.h,
+                static,
+                slopes=mat.slopes,
+                normal=proxy.normal,
+                active=proxy.active,
+                edge=proxy.edge_for(mat.slopes),
+            )
             disp[proxy.moved] += proxy.W @ q.reshape(-1, 3)
     return m.vertices + m.unweld(disp)

@@ -44,8 +44,10 @@ AXIS_TOL = 1e-6
 #: summed area vectors is <= NORMAL_TOL times the total area; the fitted plane's normal is used.
 NORMAL_TOL = 1e-6
 
-Method = Literal["conformal", "planar"]
-_METHODS = ("conformal", "planar")
+Method = Literal["conformal", "planar", "boundary-first"]
+_METHODS = ("conformal", "planar", "boundary-first")
+#: The maps tried after the requested one, before the mean-value embedding.
+_FALLBACKS = ("conformal", "planar")
 
 
 class Flattening(NamedTuple):
@@ -64,7 +66,7 @@ class Flattening(NamedTuple):
     flipped : (m,) bool
         Faces whose signed uv area is not positive (see `flipped_faces`); only faces degenerate
         in 3D can be flipped in a returned flattening.
-    method : {"conformal", "planar", "mean-value"}
+    method : {"conformal", "planar", "boundary-first", "mean-value"}
         The map actually used: the requested one, else the other one when the requested one
         folds, else the mean-value embedding (`proxygrid.tutte`) when both fold.
     anchor : (3,) float
@@ -79,7 +81,7 @@ class Flattening(NamedTuple):
     u_dir: np.ndarray
     v_dir: np.ndarray
     flipped: np.ndarray
-    method: Literal["conformal", "planar", "mean-value"]
+    method: Literal["conformal", "planar", "boundary-first", "mean-value"]
     anchor: np.ndarray
     anchor_face: int
 
@@ -631,7 +633,7 @@ def _sphere_u(pts, lap, ea, eb, w, defect, on_border, spheres: _Spheres) -> np.n
     return u
 
 
-def _conformal_local(patch: _Patch, spheres: _Spheres | None) -> np.ndarray:
+def _boundary_first_local(patch: _Patch, spheres: _Spheres | None) -> np.ndarray:
     """Boundary-first flattening where it applies and does not fold, else the LSCM."""
     uv = _bff_local(patch, spheres)
     if uv is not None:
@@ -923,21 +925,20 @@ def flatten(
         Triangles of one piece, connected through shared edges, manifold and orientable.
     center : (3,) float
         The force center; it may lie off the surface.
-    method : {"conformal", "planar"}
-        The map to try first: the conformal map or the projection on the fitted plane (`planar`,
-        lengths in the plane kept). The conformal map is the one that keeps lengths along the
-        region's border (boundary-first flattening with zero log scale factor on the border,
-        Sawhney and Crane 2017): it is well posed, so it converges to the surface's own map as the
-        mesh is refined, whatever its triangulation. A patch that is not a disk, has faces of zero
-        area or whose map folds gets the least-squares conformal map (`lscm`) instead, scaled to
-        the 3D area.
+    method : {"conformal", "planar", "boundary-first"}
+        The map to try first: the least-squares conformal map (`lscm`, scaled to the 3D area; the
+        default, DESIGN.md's), the projection on the fitted plane (`planar`, lengths in the plane
+        kept), or the boundary-first conformal map that keeps lengths where the surface leaves the
+        spheres (zero log scale factor there, Sawhney and Crane 2017): well posed, so it converges
+        to the surface's own map as the mesh is refined, whatever its triangulation; a patch that
+        is not a disk or has faces of zero area gets the LSCM instead.
     u_axis : (3,) float, optional
         The 3D direction that +u follows. Default: the world axis x, y or z least aligned with
         the patch normal (smallest absolute component of `normal`; x before y before z on a tie;
         the next one should its tangent part at the center vanish).
     spheres : ((s, 3) float, (s,) float), optional
         Centers and radii of the region the patch was gathered for (the faces with a vertex
-        inside). With them the conformal map keeps lengths where the surface leaves the union of
+        inside). With them the boundary-first map keeps lengths where the surface leaves the union of
         the spheres (its log scale factor is 0 there) and is not rescaled, so the map of the part
         inside does not depend on how far the patch's outer ring of faces reaches. Without them,
         lengths are kept along the patch's border and the map is scaled to the 3D area.
@@ -978,12 +979,13 @@ def flatten(
     patch = _patch(v, o.faces)
 
     makers = {
-        "conformal": lambda: _conformal_local(patch, sph),
+        "conformal": lambda: _lscm_local(patch, _default_pins(patch)),
         "planar": lambda: _planar_local(patch),
+        "boundary-first": lambda: _boundary_first_local(patch, sph),
         "mean-value": lambda: mean_value_embedding(patch.points, patch.faces, c),
     }
     # the embedding that cannot fold is the last resort, after both maps a user can ask for
-    order = [method] + [x for x in _METHODS if x != method] + ["mean-value"]
+    order = [method] + [x for x in _FALLBACKS if x != method] + ["mean-value"]
     folds = {}
     for name in order:
         uv = makers[name]()

@@ -16,7 +16,7 @@ from .flatten import flatten
 from .model import ForceState
 from .region import Piece, PreparedMesh
 
-Projection = Literal["conformal", "planar"]
+Projection = Literal["conformal", "planar", "boundary-first"]
 RegionKind = Literal["sphere", "box"]
 
 #: Relative tolerance (of h) for a lattice vertex sitting on the box's edge to count as inside.
@@ -48,6 +48,11 @@ class ProxyGrid:
         The flattening actually used.
     uv : (p, 2) float
         The piece's vertices in (u,v).
+    piece : Piece
+    edge : (M, N, 8) float or None
+        Where the region's edge really is (sphere regions): for an active node and each stencil ray
+        of ``solver.RAYS`` whose first node is fixed, the fraction of the step at which the surface
+        leaves the sphere (NaN elsewhere); None for the box. ``solver`` clamps at that true edge.
     """
 
     grid: transfer.Grid
@@ -59,6 +64,7 @@ class ProxyGrid:
     method: str
     uv: np.ndarray
     piece: Piece
+    edge: np.ndarray | None = None
 
     @property
     def h(self) -> float:
@@ -67,6 +73,11 @@ class ProxyGrid:
     @property
     def shape(self) -> tuple[int, int]:
         return self.grid.shape
+
+    def edge_for(self, slopes) -> np.ndarray | None:
+        """The true-edge description to give the solver: none with nonzero slopes (the solver's
+        curved edge clamps with zero slope only; with slopes the plain rule of DESIGN.md holds)."""
+        return None if any(slopes) else self.edge
 
     def load(self, forces: list[ForceState]) -> np.ndarray:
         """The (M, N, 3) pressure: magnitude times direction on active nodes within a force radius."""
@@ -79,6 +90,49 @@ class ProxyGrid:
             hit = self.active & (dist <= s.force_radius * (1 + SPHERE_EDGE_TOL))  # NaN rest positions compare False
             f[hit] += s.magnitude * s.direction
         return f
+
+
+def edge_fractions(rest: np.ndarray, active: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """Where the surface leaves the spheres along each stencil ray from an active node (issue 8).
+
+    For an active node A and a ray of ``solver.RAYS`` whose first node B is fixed, theta in (0, 1] is
+    the fraction of the way from A's rest position to B's at which the chord leaves the spheres that
+    hold A (the largest exit among them, so the union's edge). Where B lies off the patch, the chord
+    is continued from the node behind A; where that fails too (or the chord never leaves), theta is
+    1: the plain rule, clamped at B. NaN elsewhere (never read).
+    """
+    from solver import RAYS
+
+    m, n = active.shape
+    edge = np.full((m, n, len(RAYS)), np.nan)
+    ii, jj = np.nonzero(active)
+    for r, (di, dj) in enumerate(RAYS):
+        fixed = ~active[ii + di, jj + dj]
+        p, q = ii[fixed], jj[fixed]
+        a = rest[p, q]
+        b = rest[p + di, q + dj].copy()
+        # B off the patch (its outer ring ends just past the sphere): continue the chord from the
+        # node behind A, so the edge found does not depend on how far the mesh's faces reach
+        off = ~np.isfinite(b).all(axis=1)
+        if off.any():
+            bi, bj = np.clip(p[off] - di, 0, m - 1), np.clip(q[off] - dj, 0, n - 1)
+            b[off] = 2 * a[off] - rest[bi, bj]
+        d = b - a
+        theta = np.zeros(len(p))
+        for c, rad in zip(centers, radii, strict=True):
+            f = a - c
+            A = np.einsum("ij,ij->i", d, d)
+            B = 2 * np.einsum("ij,ij->i", f, d)
+            C = np.einsum("ij,ij->i", f, f) - rad * rad
+            disc = B * B - 4 * A * C
+            ok = (C < 0) & (A > 0) & (disc >= 0)  # A inside this sphere, B's rest finite
+            t = np.zeros(len(p))
+            t[ok] = (-B[ok] + np.sqrt(disc[ok])) / (2 * A[ok])
+            theta = np.maximum(theta, t)
+        off = ~np.isfinite(b).all(axis=1)
+        theta = np.where(off | ~np.isfinite(theta), 1.0, theta)
+        edge[p, q, r] = np.clip(theta, 1e-12, 1.0)
+    return edge
 
 
 def grid_size(half_width: float, resolution: int | None, spacing: float | None) -> tuple[float, int]:
@@ -127,7 +181,7 @@ def build_proxy(
         The forces of the group that owns this piece (their spheres overlap).
     resolution, spacing : int or None, float or None
         Nodes per side, or the grid spacing h (spacing wins when given).
-    projection : {"conformal", "planar"}
+    projection : {"conformal", "planar", "boundary-first"}
     region : {"sphere", "box"}
     u_axis : (3,) float, optional
     timings : dict, optional
@@ -176,6 +230,7 @@ def build_proxy(
 
     ring = np.zeros((n, n), dtype=bool)
     ring[1:-1, 1:-1] = True
+    edge = None
     if region == "box":
         active = ring
         box = np.abs(uv).max(axis=1) < half - BOX_EDGE_TOL * h
@@ -184,6 +239,7 @@ def build_proxy(
         dist = np.linalg.norm(rest[:, :, None, :] - centers[None, None, :, :], axis=3)
         active = ring & np.any(dist < radii * (1 - SPHERE_EDGE_TOL), axis=2)
         moved_local = np.flatnonzero(piece.inside)
+        edge = edge_fractions(rest, active, centers, radii)
     W = transfer.barycentric_matrix(uv[moved_local], grid)
     if timings is not None:
         timings["projection"] = timings.get("projection", 0.0) + (flattened - start)
@@ -198,4 +254,5 @@ def build_proxy(
         method=fl.method,
         uv=uv,
         piece=piece,
+        edge=edge,
     )

@@ -269,7 +269,8 @@ class Scene:
                     grid_disp.append(np.zeros(proxy.shape + (3,)))
                     continue
                 t0 = time.perf_counter()
-                q = static_solve(load, proxy.h, coefficients, mat.slopes, proxy.normal, proxy.active)
+                q = static_solve(load, proxy.h, coefficients, mat.slopes, proxy.normal, proxy.active,
+                                 edge=proxy.edge_for(mat.slopes))
                 t1 = time.perf_counter()
                 disp[proxy.moved] += proxy.W @ q.reshape(-1, 3)
                 grid_disp.append(q)
@@ -394,6 +395,7 @@ class Scene:
                 slopes=slopes,
                 normal=proxy.normal,
                 active=proxy.active,
+                edge=proxy.edge_for(slopes),
             )
             t1 = time.perf_counter()
             timings["factorization"] += t1 - t0
@@ -490,6 +492,7 @@ class Scene:
                             slopes,
                             proxy.normal,
                             proxy.active,
+                            edge=proxy.edge_for(slopes),
                         )
                         counts["solves"] += 1
                         counts["factorizations"] += 1
@@ -561,6 +564,7 @@ class Scene:
             slopes=slopes,
             normal=proxy.normal,
             active=proxy.active,
+            edge=proxy.edge_for(slopes),
         )
         new.set_state(old.displacement, old.velocity)
         return new

@@ -420,7 +420,7 @@ def test_a_folded_map_is_never_used(monkeypatch):
         return uv
 
     # The conformal map folds: the planar one is used.
-    monkeypatch.setattr(fl_mod, "_conformal_local", lambda patch, spheres: fold(real(patch, (0, 1))))
+    monkeypatch.setattr(fl_mod, "_lscm_local", lambda patch, pins: fold(real(patch, pins)))
     f = flatten(v, faces, center=center)
     assert isinstance(f, Flattening)
     assert f.method == "planar" and not f.flipped.any()

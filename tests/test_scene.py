@@ -49,7 +49,7 @@ def test_frame_converges_in_dt_at_the_scheme_order(scheme, order):
     f = held(magnitude={1: 0.0, 2: 60.0, 4: 20.0})
     results = []
     # (a heavy, damped sheet, so that these dt are in the asymptotic range)
-    for dt in (1 / 384, 1 / 768, 1 / 1536, 1 / 3072):
+    for dt in (1 / 768, 1 / 1536, 1 / 3072, 1 / 6144):
         scene = Scene(MESH, Material(density=100.0, damping=50.0), [f], dt=dt, scheme=scheme, resolution=17)
         results.append(list(scene.frames(5, 5))[0].displacement)
     e = [np.abs(results[i] - results[i + 1]).max() for i in range(3)]
