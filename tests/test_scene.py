@@ -155,3 +155,18 @@ def test_an_earlier_frame_recomputes_from_the_start_and_a_later_one_continues():
 def test_bad_options_name_the_option(kwargs, words):
     with pytest.raises(SceneError, match=words.replace("[", r"\[").replace("]", r"\]")):
         Scene(MESH, **kwargs)
+
+
+def test_readme_scene_example(tmp_path):
+    """The README's Scene example: about 4.06e-05 left 20 frames after the release, 470 solves."""
+    import proxygrid as pg
+
+    mesh = pg.load_mesh("data/sheet.obj")
+    finger = pg.Force(center={1: [-0.5, 0, 0], 24: [0.5, 0, 0]}, direction=[0, 0, -1],
+                      magnitude={1: 0, 6: 400, 24: 400, 28: 0}, force_radius=0.15, deform_radius=0.45)
+    scene = pg.Scene(mesh, pg.Material(density=1.0, damping=6.0), [finger], fps=24, dt=1 / 240)
+    for frame in scene.frames(1, 48):
+        pg.save_mesh(tmp_path / f"sheet.{frame.number:04d}.obj", mesh, frame.vertices)
+    assert abs(np.abs(frame.displacement).max() / 4.065e-05 - 1) < 0.02
+    assert scene.summary()["solves"] == 470
+    assert len(list(tmp_path.glob("sheet.*.obj"))) == 48
