@@ -26,7 +26,7 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
@@ -40,28 +40,35 @@ from .scene import Frame, Scene  # noqa: E402
 
 pv.OFF_SCREEN = True
 
-#: Named views: the direction from the focal point to the camera, and the up vector.
-VIEWS: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] = {
-    "iso": ((1.0, 1.0, 1.0), (0.0, 1.0, 0.0)),
-    "front": ((0.0, 0.0, 1.0), (0.0, 1.0, 0.0)),
-    "back": ((0.0, 0.0, -1.0), (0.0, 1.0, 0.0)),
-    "right": ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)),
-    "left": ((-1.0, 0.0, 0.0), (0.0, 1.0, 0.0)),
-    "top": ((0.0, 1.0, 0.0), (0.0, 0.0, -1.0)),
-    "bottom": ((0.0, -1.0, 0.0), (0.0, 0.0, 1.0)),
-}
-OVERLAYS = ("spheres", "arrow", "grid")
-SPHERE_STYLES = ("wire", "translucent")
+from .render_options import OVERLAYS, SPHERE_STYLES, VIEWS, RenderOptions  # noqa: E402
+
+__all__ = [
+    "OVERLAYS", "SPHERE_STYLES", "VIEWS", "RenderOptions", "RenderSummary", "check_options", "frame_path",
+    "render_frames", "write_movie",
+]
+
+#: The auto camera: this far (degrees) off the forces' mean direction, and turned this far around it.
+AUTO_TILT, AUTO_TURN = 50.0, 30.0
+#: The part of the image's width the mesh is framed in (the scalar bar takes the right side).
+FRAME_WIDTH = 0.78
+#: Margin around the framed bounds, a fraction of the picture.
+FRAME_MARGIN = 0.05
+#: The camera is framed on at most this many of the mesh's vertices (a seeded sample).
+FIT_POINTS = 20000
 
 
 @dataclass
 class RenderSummary:
-    """What a render did: images written, how many rendered and how many copied, seconds."""
+    """What a render did: images written, how many rendered and how many copied, seconds.
+
+    ``status`` holds "rendered" or "copied" for each image, in order.
+    """
 
     files: list[Path] = field(default_factory=list)
     rendered: int = 0
     copied: int = 0
     seconds: float = 0.0
+    status: list[str] = field(default_factory=list)
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -73,8 +80,13 @@ class RenderSummary:
 
 
 def _auto_view(directions: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """From the side the forces push from, 35 degrees off their mean direction, y (else z, x) up."""
-    d = np.sum(directions, axis=0) if directions else np.zeros(3)
+    """The direction from the focal point to the camera and the up vector of the "auto" camera.
+
+    From the side the forces push from, AUTO_TILT degrees off their mean direction and turned
+    AUTO_TURN degrees around it, with the world's y (else z, else x) as far up the picture as it goes
+    (so a sheet pushed along -z is seen from its front edge, its far edge at the top).
+    """
+    d = np.sum(directions, axis=0) if len(directions) else np.zeros(3)
     if not np.linalg.norm(d) > 0:
         direction, up = (np.asarray(x, dtype=float) for x in VIEWS["iso"])
         return direction / np.linalg.norm(direction), up
@@ -85,41 +97,44 @@ def _auto_view(directions: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
             break
     up = up - (up @ d) * d
     up /= np.linalg.norm(up)
-    tilt = math.radians(35.0)
-    view = -math.cos(tilt) * d + math.sin(tilt) * up
-    up = up * math.cos(tilt) + d * math.sin(tilt)
-    return view, up
+    side = np.cross(d, up)
+    turn, tilt = math.radians(AUTO_TURN), math.radians(AUTO_TILT)
+    across = math.cos(turn) * up + math.sin(turn) * side  # the horizontal direction the camera looks along
+    view = -math.cos(tilt) * d - math.sin(tilt) * across
+    screen_up = -math.sin(tilt) * d + math.cos(tilt) * across
+    return view, screen_up / np.linalg.norm(screen_up)
 
 
-def _camera(bounds: np.ndarray, camera: Any, size: tuple[int, int], view_angle: float = 30.0, directions=()):
-    """(position, focal point, up) for a named view framed on ``bounds``, or the camera as given."""
+def _camera(points: np.ndarray, camera: Any, size: tuple[int, int], view_angle: float = 30.0, directions=()):
+    """(position, focal point, up) for a named view framed on ``points``, or the camera as given.
+
+    A named view looks at the center of the points' bounds from the distance at which every point
+    fits in the picture (FRAME_WIDTH of its width, FRAME_MARGIN around).
+    """
     if not isinstance(camera, str):
-        try:
-            pos, focal, up = (np.asarray(x, dtype=float).reshape(3) for x in camera)
-        except (TypeError, ValueError):
-            raise ProxygridError(
-                f"camera={camera!r}: expected a view name {sorted(VIEWS)} or (position, focal point, up)"
-            ) from None
-        if not (np.isfinite(pos).all() and np.isfinite(focal).all() and np.isfinite(up).all()):
-            raise ProxygridError(f"camera={camera!r}: must be finite")
-        return [tuple(pos), tuple(focal), tuple(up)]
+        pos, focal, up = (tuple(float(c) for c in x) for x in camera)
+        return [pos, focal, up]
     if camera == "auto":
         direction, up = _auto_view(list(directions))
-    elif camera not in VIEWS:
-        raise ProxygridError(
-            f"camera={camera!r}: expected 'auto', one of {sorted(VIEWS)} or (position, focal point, up)"
-        )
     else:
         direction, up = (np.asarray(x, dtype=float) for x in VIEWS[camera])
         direction = direction / np.linalg.norm(direction)
-    lo, hi = bounds[0], bounds[1]
+    up = up - (up @ direction) * direction
+    up /= np.linalg.norm(up)
+    right = np.cross(direction, up)  # direction points at the camera: right = up x (-direction)
+    right = -right
+    lo, hi = points.min(axis=0), points.max(axis=0)
     focal = (lo + hi) / 2
-    radius = max(float(np.linalg.norm(hi - lo)) / 2, 1e-12)
-    # fit the bounding sphere in the narrower of the two view angles
-    aspect = size[0] / size[1]
-    half = math.radians(view_angle) / 2
-    narrow = min(half, math.atan(math.tan(half) * aspect))
-    distance = 1.05 * radius / math.sin(narrow)
+    corners = points - focal
+    scale = max(float(np.linalg.norm(hi - lo)), 1e-12)
+    tan_v = math.tan(math.radians(view_angle) / 2) * (1 - 2 * FRAME_MARGIN)
+    tan_h = math.tan(math.radians(view_angle) / 2) * size[0] / size[1] * (FRAME_WIDTH - 2 * FRAME_MARGIN)
+    toward = corners @ direction
+    distance = max(
+        float(np.max(toward + np.abs(corners @ right) / tan_h)),
+        float(np.max(toward + np.abs(corners @ up) / tan_v)),
+        float(np.max(toward)) + 0.05 * scale,
+    )
     return [tuple(focal + distance * direction), tuple(focal), tuple(up)]
 
 
@@ -145,19 +160,37 @@ def _grid_lines(rest: np.ndarray, q: np.ndarray, active: np.ndarray) -> pv.PolyD
     return pv.PolyData(np.nan_to_num(pts), lines=lines)
 
 
-def _write_png(plotter: pv.Plotter, target: Path) -> None:
+def _save_png(image: np.ndarray, target: Path) -> None:
+    """Write an (h, w, 3) uint8 image as PNG, atomically (a temporary file, then renamed)."""
+    from PIL import Image  # pyvista's own dependency
+
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".png", dir=target.parent)
     os.close(fd)
     try:
-        from PIL import Image  # pyvista's own dependency
-
-        plotter.render()
-        image = plotter.screenshot(None, return_img=True)
         Image.fromarray(image).save(tmp, format="PNG", compress_level=1)
         os.replace(tmp, target)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+class _Label:
+    """The frame number in the upper left corner, drawn onto the picture (so an unchanged frame
+    needs no render for its new number)."""
+
+    def __init__(self, color: str, height: int) -> None:
+        from PIL import ImageFont
+
+        self.color = tuple(pv.Color(color).int_rgb)
+        self.size = max(8, round(height / 30))
+        self.font = ImageFont.load_default(size=self.size)
+
+    def draw(self, picture: np.ndarray, text: str) -> np.ndarray:
+        from PIL import Image, ImageDraw
+
+        image = Image.fromarray(picture)
+        ImageDraw.Draw(image).text((self.size // 2, self.size // 3), text, fill=self.color, font=self.font)
+        return np.asarray(image)
 
 
 def _copy_png(source: Path, target: Path) -> None:
@@ -176,6 +209,50 @@ def frame_path(out_dir: Path, name: str, number: int) -> Path:
     return Path(out_dir) / f"{name}.{number:04d}.png"
 
 
+def check_options(options: RenderOptions) -> RenderOptions:
+    """The options checked (sizes, camera, overlays, colors, colormap); ProxygridError names a bad one."""
+    options = options.checked()
+    try:
+        pv.Color(options.background)
+    except ValueError:
+        raise ProxygridError(
+            f"background={options.background!r}: not a color (a name such as 'white', or '#rrggbb')"
+        ) from None
+    try:
+        from matplotlib import colormaps
+
+        colormaps[options.cmap]
+    except ImportError:  # pyvista falls back to its own few colormaps
+        pass
+    except KeyError:
+        raise ProxygridError(f"cmap={options.cmap!r}: not a matplotlib colormap name") from None
+    return options
+
+
+def _text_color(background: str) -> str:
+    r, g, b = pv.Color(background).float_rgb
+    return "black" if 0.299 * r + 0.587 * g + 0.114 * b > 0.5 else "white"
+
+
+def _same_picture(fr: Frame, prev: Frame, states, prev_states, grid: bool) -> bool:
+    """Whether frame ``fr`` draws exactly what ``prev`` drew (then its image is a copy)."""
+    if states != prev_states:
+        return False
+    if not (fr.vertices is prev.vertices or np.array_equal(fr.vertices, prev.vertices)):
+        return False
+    if not grid:
+        return True
+    grids, prev_grids = fr.stats.get("grids", []), prev.stats.get("grids", [])
+    disp, prev_disp = fr.stats.get("grid_displacement", []), prev.stats.get("grid_displacement", [])
+    if len(grids) != len(prev_grids) or len(disp) != len(prev_disp):
+        return False
+    same_grids = all(
+        g is h or (np.array_equal(g.node_rest, h.node_rest, equal_nan=True) and np.array_equal(g.active, h.active))
+        for g, h in zip(grids, prev_grids, strict=True)
+    )
+    return same_grids and all(np.array_equal(q, p) for q, p in zip(disp, prev_disp, strict=True))
+
+
 def render_frames(
     frames: Scene | Iterable[Frame],
     out_dir: str | os.PathLike,
@@ -186,7 +263,7 @@ def render_frames(
     name: str | None = None,
     size: Sequence[int] = (1280, 720),
     background: str = "white",
-    cmap: str = "viridis",
+    cmap: str = "YlGnBu",
     clim: Sequence[float] | None = None,
     camera: Any = "auto",
     overlays: Sequence[str] = ("spheres", "arrow"),
@@ -197,6 +274,9 @@ def render_frames(
     frame_label: bool = True,
     anti_aliasing: bool = False,
     overwrite: bool = False,
+    paths: Sequence[str | os.PathLike] | None = None,
+    copy_unchanged: bool = True,
+    on_frame: Callable[[Frame, str], None] | None = None,
 ) -> RenderSummary:
     """Render frames off-screen to ``out_dir/<name>.0001.png`` and so on.
 
@@ -220,7 +300,7 @@ def render_frames(
     clim : (low, high), optional
         Displacement color range (default 0 to the largest displacement of the sequence).
     camera : str or (position, focal point, up)
-        "auto" (default: from the side the forces push from, 35 degrees off their mean direction,
+        "auto" (default: from the side the forces push from, 50 degrees off their mean direction,
         y up where it can be), a named view ("iso", "front", "back", "left", "right", "top",
         "bottom"), both framed on the bounds of every frame, or an explicit camera; fixed over the
         whole sequence.
@@ -233,12 +313,23 @@ def render_frames(
         Supersampled edge smoothing (default off: it costs several times the render on software GL).
     overwrite : bool
         Replace existing images (default: an existing image is an error, checked before rendering).
+    paths : sequence of paths, optional
+        The image files, one per frame, instead of ``out_dir/<name>.<frame>.png``.
+    copy_unchanged : bool
+        Copy the image of a frame that draws the same as the one before (default True).
+    on_frame : callable, optional
+        Called with each frame and "rendered" or "copied" once its image is written.
 
     Returns
     -------
     RenderSummary
         Files written, frames rendered and frames copied (unchanged from the one before), seconds.
         Each frame's ``stats["render"]`` says "rendered" or "copied".
+
+    Raises
+    ------
+    ProxygridError
+        A bad option (naming it), or an existing image without ``overwrite``; before anything renders.
 
     Notes
     -----
@@ -247,18 +338,13 @@ def render_frames(
     in memory for the same reason.
     """
     t_start = time.perf_counter()
-    width, height = (int(x) for x in size)
-    if width <= 0 or height <= 0:
-        raise ProxygridError(f"size={tuple(size)!r}: expected two positive integers (width, height)")
-    bad = [o for o in overlays if o not in OVERLAYS]
-    if bad:
-        raise ProxygridError(f"overlays: unknown {bad[0]!r}; expected some of {OVERLAYS}")
-    if sphere_style not in SPHERE_STYLES:
-        raise ProxygridError(f"sphere_style={sphere_style!r}: expected one of {SPHERE_STYLES}")
-    if clim is not None:
-        clim = tuple(float(x) for x in clim)
-        if len(clim) != 2 or not clim[0] < clim[1]:
-            raise ProxygridError(f"clim={clim!r}: expected (low, high) with low < high")
+    try:
+        options = check_options(RenderOptions(
+            size=tuple(size), background=background, cmap=cmap, clim=None if clim is None else tuple(clim),
+            camera=camera, overlays=tuple(overlays), sphere_style=sphere_style))
+    except TypeError:
+        raise ProxygridError(f"size={size!r}: expected two positive integers (width, height)") from None
+    (width, height), clim, camera, overlays = options.size, options.clim, options.camera, options.overlays
 
     if isinstance(frames, Scene):
         scene = frames
@@ -270,8 +356,6 @@ def render_frames(
 
         def sequence() -> Iterable[Frame]:
             return scene.frames(a, b)
-
-        need_pass = isinstance(camera, str) or clim is None
     else:
         if scene is None:
             raise ProxygridError("render_frames: frames given without scene= (the mesh and forces to draw)")
@@ -281,15 +365,21 @@ def render_frames(
         def sequence() -> Iterable[Frame]:
             return iter(held)
 
-        need_pass = isinstance(camera, str) or clim is None
+    need_pass = isinstance(camera, str) or clim is None
     name = scene.mesh.name if name is None else str(name)
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    targets = [frame_path(out, name, k) for k in numbers]
+    if paths is not None:
+        targets = [Path(p) for p in paths]
+        if len(targets) != len(numbers):
+            raise ProxygridError(f"paths: {len(targets)} given for {len(numbers)} frames")
+    else:
+        targets = [frame_path(out, name, k) for k in numbers]
     if not overwrite:
         for t in targets:
             if t.exists():
                 raise ProxygridError(f"{t}: exists (pass overwrite=True, or --overwrite, to replace it)")
+    for folder in dict.fromkeys(t.parent for t in targets):
+        folder.mkdir(parents=True, exist_ok=True)
 
     mesh = scene.mesh
     weld = mesh.weld_index
@@ -304,91 +394,123 @@ def render_frames(
         out_w[weld] = v
         return out_w
 
-    lo, hi = rest_w.min(axis=0), rest_w.max(axis=0)
+    # the camera is framed on the rest mesh and every vertex any frame moves (and the spheres drawn)
+    rng = np.random.default_rng(0)
+    pick = rng.choice(len(rest_w), FIT_POINTS, replace=False) if len(rest_w) > FIT_POINTS else slice(None)
+    fit = [rest_w[pick]]
     top = 0.0
     if need_pass:
         for fr in sequence():
-            v = fr.vertices
-            lo, hi = np.minimum(lo, v.min(axis=0)), np.maximum(hi, v.max(axis=0))
-            top = max(top, float(np.linalg.norm(fr.displacement, axis=1).max()))
+            d = np.linalg.norm(fr.displacement, axis=1)
+            moved = np.flatnonzero(d)
+            if moved.size:
+                top = max(top, float(d[moved].max()))
+                if moved.size > FIT_POINTS // 10:
+                    moved = rng.choice(moved, FIT_POINTS // 10, replace=False)
+                fit.append(np.asarray(fr.vertices)[moved])
+            for f in scene.forces:
+                st = f.at(fr.number)
+                if st.on and "spheres" in overlays:
+                    fit.append(np.asarray(st.center) + st.deform_radius * np.vstack([np.eye(3), -np.eye(3)]))
+                if st.on and "arrow" in overlays:
+                    reach = _Overlays.ARROW["length"] * st.deform_radius + st.force_radius
+                    fit.append([np.asarray(st.center) - np.sign(st.magnitude) * reach * np.asarray(st.direction)])
     colors = clim if clim is not None else (0.0, top if top > 0 else 1.0)
     directions = []
     for f in scene.forces:
         keys = f.key_frames
         on = [k for k in keys if f.at(k).on]
         directions.append(f.at(on[0] if on else keys[0]).direction)
-    cam = _camera(np.array([lo, hi]), camera, (width, height), directions=directions)
+    cam = _camera(np.concatenate(fit), camera, (width, height), directions=directions)
+    text_color = _text_color(options.background)
 
     plotter = pv.Plotter(off_screen=True, window_size=(width, height))
     # software GL (EGL with no GPU) pays dearly for multisampling: off unless asked for
     plotter.ren_win.SetMultiSamples(0)
     if anti_aliasing:
         plotter.enable_anti_aliasing("ssaa")
-    plotter.set_background(background)
+    plotter.set_background(options.background)
     poly = pv.PolyData(rest_w.copy(), faces=np.column_stack([np.full(len(faces), 3), faces]).ravel())
     poly.point_data["displacement"] = np.zeros(len(rest_w))
     if smooth_shading:
         poly.point_data.active_normals = _normals(rest_w, faces, incidence)
+    font = max(8, round(height / 36))
     actor = plotter.add_mesh(
         poly,
         scalars="displacement",
         clim=colors,
-        cmap=cmap,
+        cmap=options.cmap,
         show_edges=show_edges,
         show_scalar_bar=scalar_bar,
         scalar_bar_args={
             "title": "displacement",
             "vertical": True,
-            "position_x": 0.88,
-            "position_y": 0.2,
-            "height": 0.6,
-            "width": 0.06,
+            "position_x": 0.86,
+            "position_y": 0.18,
+            "height": 0.64,
+            "width": 0.035,
             "fmt": "%.3g",
-            "color": "black" if background == "white" else "white",
+            "n_labels": 5,
+            "title_font_size": font,
+            "label_font_size": font,
+            "color": text_color,
         },
         smooth_shading=False,
         reset_camera=False,
     )
+    if scalar_bar:
+        bar = plotter.scalar_bars["displacement"]
+        bar.SetVerticalTitleSeparation(max(4, height // 60))
+        bar.UnconstrainedFontSizeOn()
     if smooth_shading:
         actor.prop.interpolation = "gouraud"
     plotter.camera_position = cam
+    if scalar_bar and isinstance(camera, str):
+        # the mesh was framed in the left FRAME_WIDTH of the picture: center it there
+        plotter.camera.SetWindowCenter(1.0 - FRAME_WIDTH, 0.0)
 
     summary = RenderSummary()
-    drawn = _Overlays(plotter, overlays, sphere_style)
-    label = None
-    if frame_label:
-        label = plotter.add_text(" ", position="upper_left", font_size=12,
-                                 color="black" if background == "white" else "white", name="frame_label")
-    prev_key = None
+    drawn = _Overlays(plotter, overlays, options.sphere_style)
+    label = _Label(text_color, height) if frame_label else None
+    picture: np.ndarray | None = None  # the last picture rendered, without the frame label
+    prev: Frame | None = None
+    prev_states: list | None = None
     prev_path: Path | None = None
-    for fr, target in zip(sequence(), targets, strict=True):
-        states = [f.at(fr.number) for f in scene.forces]
-        key = (
-            id(fr.vertices),
-            tuple((tuple(s.center), tuple(s.direction), s.magnitude, s.force_radius, s.deform_radius) for s in states),
-            "grid" in overlays and tuple(id(g) for g in fr.stats.get("grids", [])),
-        )
-        if prev_key is not None and key == prev_key and prev_path is not None:
-            _copy_png(prev_path, target)
-            fr.stats["render"] = "copied"
-            summary.copied += 1
-        else:
-            v = welded(np.asarray(fr.vertices))
-            poly.points[:] = v
-            poly.point_data["displacement"][:] = np.linalg.norm(welded(np.asarray(fr.displacement)), axis=1)
-            if smooth_shading:
-                poly.point_data.active_normals[:] = _normals(v, faces, incidence)
-            poly.Modified()
-            drawn.update(states, fr)
-            if label is not None:
-                label.SetText(2, f"{name}  frame {fr.number}")  # corner 2: upper left
-            plotter.camera_position = cam
-            _write_png(plotter, target)
-            fr.stats["render"] = "rendered"
-            summary.rendered += 1
-        summary.files.append(target)
-        prev_key, prev_path = key, target
-    plotter.close()
+    try:
+        for fr, target in zip(sequence(), targets, strict=True):
+            states = [f.at(fr.number) for f in scene.forces]
+            plain = [(tuple(map(float, s.center)), tuple(map(float, s.direction)), float(s.magnitude),
+                      float(s.force_radius), float(s.deform_radius)) for s in states]
+            if (copy_unchanged and prev is not None and prev_path is not None
+                    and _same_picture(fr, prev, plain, prev_states, "grid" in overlays)):
+                if label is None:
+                    _copy_png(prev_path, target)
+                else:  # the same picture, another frame number
+                    _save_png(label.draw(picture, f"{name}   frame {fr.number}"), target)
+                status = "copied"
+                summary.copied += 1
+            else:
+                v = welded(np.asarray(fr.vertices))
+                poly.points[:] = v
+                poly.point_data["displacement"][:] = np.linalg.norm(welded(np.asarray(fr.displacement)), axis=1)
+                if smooth_shading:
+                    poly.point_data.active_normals[:] = _normals(v, faces, incidence)
+                poly.Modified()
+                drawn.update(states, fr)
+                plotter.render()
+                picture = plotter.screenshot(None, return_img=True)
+                image = picture if label is None else label.draw(picture, f"{name}   frame {fr.number}")
+                _save_png(image, target)
+                status = "rendered"
+                summary.rendered += 1
+            fr.stats["render"] = status
+            summary.status.append(status)
+            summary.files.append(target)
+            prev, prev_states, prev_path = fr, plain, target
+            if on_frame is not None:
+                on_frame(fr, status)
+    finally:
+        plotter.close()
     summary.seconds = time.perf_counter() - t_start
     return summary
 
@@ -397,18 +519,20 @@ class _Overlays:
     """The overlay actors, made once and updated in place (new actors every frame would cost a
     shader compile each)."""
 
+    #: The arrow: its length in deformation radii, and shaft radius, tip radius and tip length in
+    #: arrow lengths.
+    ARROW = {"length": 1.0, "shaft_radius": 0.03, "tip_radius": 0.1, "tip_length": 0.28}
+
     def __init__(self, plotter: pv.Plotter, overlays: Sequence[str], style: str) -> None:
         self.plotter, self.overlays, self.style = plotter, overlays, style
         self.slots: dict[str, tuple[pv.PolyData, Any]] = {}
 
     def _slot(self, key: str, **kw) -> pv.PolyData:
         if key not in self.slots:
-            poly = pv.PolyData()
             actor = self.plotter.add_mesh(
                 pv.Sphere(radius=1e-9), name=key, reset_camera=False, pickable=False, render=False, **kw
             )
-            poly = actor.mapper.dataset
-            self.slots[key] = (poly, actor)
+            self.slots[key] = (actor.mapper.dataset, actor)
         poly, actor = self.slots[key]
         actor.SetVisibility(True)
         return poly
@@ -421,27 +545,33 @@ class _Overlays:
             if not s.on:
                 continue
             if "spheres" in self.overlays:
-                spheres = (("deform", s.deform_radius, "royalblue"), ("force", s.force_radius, "red"))
-                for label, radius, color in spheres:
-                    kw = {"style": "wireframe", "line_width": 1, "opacity": 0.5} if wire else {"opacity": 0.15}
-                    poly = self._slot(f"{label}_sphere_{i}", color=color, **kw)
-                    poly.copy_from(pv.Sphere(radius=radius, center=s.center, theta_resolution=32, phi_resolution=16))
+                spheres = (("deform", s.deform_radius, "dimgray", 24, 12, 0.45, 0.12),
+                           ("force", s.force_radius, "red", 16, 8, 0.7, 0.3))
+                for label, radius, color, theta, phi, wire_opacity, opacity in spheres:
+                    kw = {"style": "wireframe", "line_width": 1, "opacity": wire_opacity} if wire else \
+                        {"opacity": opacity}
+                    poly = self._slot(f"{label}_sphere_{i}", color=color, lighting=not wire, **kw)
+                    poly.copy_from(pv.Sphere(radius=radius, center=s.center, theta_resolution=theta,
+                                             phi_resolution=phi))
             if "arrow" in self.overlays:
-                length = s.deform_radius
+                a = self.ARROW
+                length = a["length"] * s.deform_radius
                 push = s.magnitude > 0
-                start = np.asarray(s.center) - s.direction * (length if push else 0.0)
-                direction = s.direction if push else -s.direction
+                direction = np.asarray(s.direction) if push else -np.asarray(s.direction)
+                # a push ends on the force sphere, pointing at its center; a pull starts there
+                gap = s.force_radius
+                start = np.asarray(s.center) - direction * (length + gap if push else -gap)
                 poly = self._slot(f"force_arrow_{i}", color="red")
-                poly.copy_from(
-                    pv.Arrow(start=start, direction=direction, scale=length, shaft_radius=0.03, tip_radius=0.08)
-                )
+                poly.copy_from(pv.Arrow(start=start, direction=direction, scale=length, shaft_radius=a["shaft_radius"],
+                                        tip_radius=a["tip_radius"], tip_length=a["tip_length"],
+                                        shaft_resolution=16, tip_resolution=24))
         if "grid" in self.overlays:
             grids = fr.stats.get("grids", [])
             disp = fr.stats.get("grid_displacement", [])
             for j, (g, q) in enumerate(zip(grids, disp, strict=False)):
                 lines = _grid_lines(g.node_rest, q, g.active)
                 if lines is not None:
-                    poly = self._slot(f"proxy_grid_{j}", color="black", line_width=1, opacity=0.6)
+                    poly = self._slot(f"proxy_grid_{j}", color="black", line_width=1, opacity=0.5, lighting=False)
                     poly.copy_from(lines)
 
 

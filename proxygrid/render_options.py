@@ -1,0 +1,163 @@
+"""The options of an off-screen render, checked without loading pyvista or vtk.
+
+The command line and the scene files check render options here before any work is done;
+`proxygrid.render` (which loads pyvista) draws with them. Colors are checked by `proxygrid.render`
+(it needs pyvista's color table).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, fields, replace
+from typing import Any
+
+from ._errors import ProxygridError
+
+__all__ = ["CAMERAS", "OVERLAYS", "SPHERE_STYLES", "VIEWS", "RenderOptions", "parse_camera", "parse_size"]
+
+#: Named views: the direction from the focal point to the camera, and the up vector.
+VIEWS: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] = {
+    "iso": ((1.0, 1.0, 1.0), (0.0, 1.0, 0.0)),
+    "front": ((0.0, 0.0, 1.0), (0.0, 1.0, 0.0)),
+    "back": ((0.0, 0.0, -1.0), (0.0, 1.0, 0.0)),
+    "right": ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)),
+    "left": ((-1.0, 0.0, 0.0), (0.0, 1.0, 0.0)),
+    "top": ((0.0, 1.0, 0.0), (0.0, 0.0, -1.0)),
+    "bottom": ((0.0, -1.0, 0.0), (0.0, 0.0, 1.0)),
+}
+#: Every camera name: "auto" (from the side the forces push from) and the named views.
+CAMERAS = ("auto", *VIEWS)
+#: The overlays that can be drawn.
+OVERLAYS = ("spheres", "arrow", "grid")
+SPHERE_STYLES = ("wire", "translucent")
+
+
+@dataclass(frozen=True)
+class RenderOptions:
+    """How frames look; the keywords of `proxygrid.render.render_frames` of the same names."""
+
+    size: tuple[int, int] = (1280, 720)
+    background: str = "white"
+    cmap: str = "YlGnBu"
+    clim: tuple[float, float] | None = None
+    camera: Any = "auto"  # a name in CAMERAS or (position, focal point, up)
+    overlays: tuple[str, ...] = ("spheres", "arrow")
+    sphere_style: str = "wire"
+    smooth_shading: bool = True
+    show_edges: bool = False
+    scalar_bar: bool = True
+    frame_label: bool = True
+    anti_aliasing: bool = False
+
+    def checked(self) -> RenderOptions:
+        """The same options with every value checked and normalized; ProxygridError names a bad one."""
+        return replace(
+            self,
+            size=check_size(self.size),
+            clim=check_clim(self.clim),
+            camera=check_camera(self.camera),
+            overlays=check_overlays(self.overlays),
+            sphere_style=check_choice("sphere_style", self.sphere_style, SPHERE_STYLES),
+        )
+
+    def keywords(self) -> dict[str, Any]:
+        """The options as keywords of `render_frames`."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+def check_choice(name: str, value: Any, choices: tuple[str, ...]) -> str:
+    if value not in choices:
+        raise ProxygridError(f"{name}={value!r}: expected one of {', '.join(choices)}")
+    return value
+
+
+def check_size(size: Any) -> tuple[int, int]:
+    try:
+        width, height = size
+        ok = all(isinstance(x, int) and not isinstance(x, bool) and x > 0 for x in (width, height))
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise ProxygridError(f"size={size!r}: expected two positive integers (width, height)")
+    if width > 8192 or height > 8192:
+        raise ProxygridError(f"size={size!r}: at most 8192 pixels a side")
+    return int(width), int(height)
+
+
+def check_clim(clim: Any) -> tuple[float, float] | None:
+    if clim is None:
+        return None
+    try:
+        low, high = (float(x) for x in clim)
+    except (TypeError, ValueError):
+        raise ProxygridError(f"clim={clim!r}: expected (low, high) with low < high") from None
+    if not (math.isfinite(low) and math.isfinite(high) and low < high):
+        raise ProxygridError(f"clim={clim!r}: expected (low, high) with low < high")
+    return low, high
+
+
+def check_camera(camera: Any) -> Any:
+    """A camera name, or (position, focal point, up) as three 3-tuples of finite floats."""
+    if isinstance(camera, str):
+        return check_choice("camera", camera, CAMERAS)
+    try:
+        pos, focal, up = (tuple(float(c) for c in x) for x in camera)
+        ok = all(len(x) == 3 for x in (pos, focal, up))
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise ProxygridError(
+            f"camera={camera!r}: expected one of {', '.join(CAMERAS)} or (position, focal point, up)"
+        )
+    if not all(math.isfinite(c) for x in (pos, focal, up) for c in x):
+        raise ProxygridError(f"camera={camera!r}: must be finite")
+    view = [p - f for p, f in zip(pos, focal, strict=True)]
+    if not any(view):
+        raise ProxygridError(f"camera={camera!r}: the position is the focal point")
+    if not any(up):
+        raise ProxygridError(f"camera={camera!r}: the up vector is zero")
+    cross = (view[1] * up[2] - view[2] * up[1], view[2] * up[0] - view[0] * up[2], view[0] * up[1] - view[1] * up[0])
+    if math.hypot(*cross) <= 1e-9 * math.hypot(*view) * math.hypot(*up):
+        raise ProxygridError(f"camera={camera!r}: the up vector is along the line of sight")
+    return pos, focal, up
+
+
+def check_overlays(overlays: Any) -> tuple[str, ...]:
+    if isinstance(overlays, str):
+        overlays = [overlays]
+    overlays = tuple(overlays)
+    for o in overlays:
+        if o not in OVERLAYS:
+            raise ProxygridError(f"overlays: unknown {o!r}; expected some of {', '.join(OVERLAYS)}")
+    return tuple(dict.fromkeys(overlays))
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """'1280x720' -> (1280, 720)."""
+    match = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text)
+    if not match:
+        raise ProxygridError(f"expected WIDTHxHEIGHT in pixels (e.g. 1280x720), got {text!r}")
+    return check_size((int(match.group(1)), int(match.group(2))))
+
+
+def parse_camera(text: str) -> Any:
+    """A camera name, or 'px,py,pz:fx,fy,fz:ux,uy,uz' (position, focal point, up)."""
+    text = text.strip()
+    if ":" not in text:
+        if text in CAMERAS:
+            return text
+        raise ProxygridError(
+            f"expected one of {', '.join(CAMERAS)} or px,py,pz:fx,fy,fz:ux,uy,uz, got {text!r}"
+        )
+    parts = text.split(":")
+    try:
+        vectors = [[float(c) for c in p.split(",")] for p in parts]
+    except ValueError:
+        vectors = []
+    if len(parts) != 3 or any(len(v) != 3 for v in vectors) or len(vectors) != 3:
+        raise ProxygridError(f"expected px,py,pz:fx,fy,fz:ux,uy,uz (position:focal point:up), got {text!r}")
+    try:
+        return check_camera(vectors)
+    except ProxygridError as err:
+        raise ProxygridError(str(err).split(": ", 1)[1]) from None
