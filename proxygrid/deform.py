@@ -87,6 +87,8 @@ class DeformReport:
     skipped: list[str] = field(default_factory=list)
     #: welded indices of vertices inside a region that were left unmoved (closed or failed pieces)
     unmoved: list[np.ndarray] = field(default_factory=list)
+    #: seconds by stage: region, projection, grid, solve, transfer
+    timings: dict[str, float] = field(default_factory=dict)
 
 
 def proxies_for(
@@ -214,11 +216,13 @@ def deform(
             region=region,
             u_axis=axis,
             report=report,
+            timings=report.timings,
         ):
             report.grids.append(proxy)
             load = proxy.load(group_states)
             if not load.any() and not any(mat.slopes):
                 continue
+            t0 = time.perf_counter()
             q = static_solve(
                 load,
                 proxy.h,
@@ -228,5 +232,12 @@ def deform(
                 active=proxy.active,
                 edge=proxy.edge_for(mat.slopes),
             )
+            t1 = time.perf_counter()
             disp[proxy.moved] += proxy.W @ q.reshape(-1, 3)
-    return m.vertices + m.unweld(disp)
+            t = report.timings
+            t["solve"] = t.get("solve", 0.0) + (t1 - t0)
+            t["transfer"] = t.get("transfer", 0.0) + (time.perf_counter() - t1)
+    t1 = time.perf_counter()
+    out = m.vertices + m.unweld(disp)
+    report.timings["transfer"] = report.timings.get("transfer", 0.0) + (time.perf_counter() - t1)
+    return out

@@ -195,7 +195,10 @@ def build_proxy(
     points = prep.vertices[piece.vertices]
     centers = np.array([s.center for s in forces])
     radii = np.array([s.deform_radius for s in forces])
-    anchor = centers.mean(axis=0)
+    # centred on the forces that push (a moving force's wake spheres have magnitude 0), so the grid
+    # moves with the force rather than with its wake
+    pushing = np.array([s.magnitude != 0 for s in forces])
+    anchor = centers[pushing].mean(axis=0) if pushing.any() else centers.mean(axis=0)
     fl = flatten(points, piece.faces, center=anchor, method=projection, u_axis=u_axis,
                  spheres=(centers, radii) if region == "sphere" else None)
     flattened = time.perf_counter()
