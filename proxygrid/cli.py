@@ -136,6 +136,58 @@ def _output_options(parser: argparse.ArgumentParser, *, out_help: str) -> None:
     group.add_argument("-q", "--quiet", action="store_true", help="no progress bar and no summary")
 
 
+def _size(text: str) -> tuple[int, int]:
+    from .render_options import parse_size
+
+    try:
+        return parse_size(text)
+    except ProxygridError as err:
+        raise argparse.ArgumentTypeError(str(err).removeprefix("size=")) from None
+
+
+def _camera(text: str) -> Any:
+    from .render_options import parse_camera
+
+    try:
+        return parse_camera(text)
+    except ProxygridError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
+def _overlays(text: str) -> tuple[str, ...]:
+    from .render_options import OVERLAYS
+
+    names = tuple(dict.fromkeys(p.strip() for p in text.split(",") if p.strip()))
+    bad = [n for n in names if n not in OVERLAYS]
+    if bad or not names:
+        raise argparse.ArgumentTypeError(f"expected some of {','.join(OVERLAYS)} (comma separated), got {text!r}")
+    return names
+
+
+def _render_options(parser: argparse.ArgumentParser, *, demo: bool = False) -> None:
+    group = parser.add_argument_group("rendering (PNG images next to the frames; pyvista, off-screen)")
+    if demo:
+        group.add_argument("--no-render", dest="render", action="store_false",
+                           help="write the mesh frames only (the demo renders them by default)")
+    else:
+        group.add_argument("--render", action="store_true", help="render each frame to DIR/<mesh name>.0001.png")
+    group.add_argument("--movie", type=Path, metavar="FILE.gif|FILE.mp4",
+                       help="also join the images into a movie (implies --render; needs the movie extra: "
+                            "pip install -e \".[movie]\")")
+    group.add_argument("--size", type=_size, metavar="WxH", help="image size in pixels (default 1280x720)")
+    group.add_argument("--background", metavar="COLOR", help="background color, a name or #rrggbb (default white)")
+    group.add_argument("--camera", type=_camera, metavar="VIEW",
+                       help="auto (default: from the side the force pushes from), iso, front, back, left, right, "
+                            "top, bottom, or px,py,pz:fx,fy,fz:ux,uy,uz (position:focal point:up)")
+    which = group.add_mutually_exclusive_group()
+    which.add_argument("--overlays", type=_overlays, metavar="LIST",
+                       help="what to draw over the mesh: some of spheres,arrow,grid (default spheres,arrow)")
+    which.add_argument("--no-overlays", dest="overlays", action="store_const", const=(),
+                       help="draw the mesh only")
+    group.add_argument("--sphere-style", choices=("wire", "translucent"),
+                       help="how the force and deformation spheres are drawn (default wire)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``proxygrid`` command."""
     parser = _Parser(
@@ -157,6 +209,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--frames", type=_frame_range, metavar="A:B",
                      help="frames to write, both included (default: the file's frames)")
     _output_options(run, out_help="output folder, created if missing (default: the file's [output] dir)")
+    _render_options(run)
     run.set_defaults(handler=_cmd_run)
 
     deform = commands.add_parser(
@@ -198,6 +251,7 @@ def build_parser() -> argparse.ArgumentParser:
     scene.add_argument("--region", choices=("sphere", "box"), help="region that moves (default sphere)")
     scene.add_argument("--u-axis", type=_vector, metavar="X,Y,Z", help="3D direction the grid's u follows")
     _output_options(deform, out_help="output folder, created if missing (required)")
+    _render_options(deform)
     deform.set_defaults(handler=_cmd_deform)
 
     demo = commands.add_parser(
@@ -206,13 +260,14 @@ def build_parser() -> argparse.ArgumentParser:
                     "sheet and lets go. Writes its frames to DIR (default ./proxygrid-demo).")
     demo.add_argument("--frames", type=_frame_range, metavar="A:B", help="frames to write (default 1:60)")
     _output_options(demo, out_help=f"output folder (default ./{DEMO_OUT})")
+    _render_options(demo, demo=True)
     demo.set_defaults(handler=_cmd_demo)
     return parser
 
 
 #: Options that take a value, whose value may start with '-' (a negative number or vector).
 _VALUE_OPTIONS = frozenset(
-    [*FLAGS.values(), "--frames"]
+    [*FLAGS.values(), "--frames", "--camera"]
 )
 _NEGATIVE_VALUE = re.compile(r"-\s*(\d|\.\d)[\d.eE+\-,\s]*")
 
@@ -255,6 +310,8 @@ class _Job:
     quiet: bool
     command: str
     scene_file: Path | None = None
+    render: Any = None  # RenderOptions when rendering
+    movie: Path | None = None
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -270,7 +327,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return _execute(_Job(
         build=lambda: build_scene(spec), mesh=spec.mesh, frames=frames, static_frame=frames[0], out=out,
         format=args.format or spec.output.format, json=args.json, overwrite=args.overwrite, quiet=args.quiet,
-        command="run", scene_file=args.scene))
+        command="run", scene_file=args.scene, render=_render_request(args, spec.render), movie=args.movie))
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
@@ -320,7 +377,33 @@ def _cmd_deform(args: argparse.Namespace) -> int:
     return _execute(_Job(
         build=build, mesh=mesh, frames=args.frames, static_frame=start, out=args.out,
         format=args.format or "obj", json=args.json, overwrite=args.overwrite, quiet=args.quiet,
-        command="deform"))
+        command="deform", render=_render_request(args, {}), movie=args.movie))
+
+
+def _render_request(args: argparse.Namespace, from_file: dict[str, Any]) -> Any:
+    """The RenderOptions of a command (the scene file's [render], then the flags), or None: no render."""
+    if args.movie is not None:
+        if args.movie.suffix.lower() not in (".gif", ".mp4"):
+            raise CommandError(f"--movie: {args.movie}: a movie must end in .gif or .mp4")
+        if args.movie.is_dir():
+            raise CommandError(f"--movie: {args.movie}: is a folder")
+    if not (args.render or args.movie is not None):
+        return None
+    from .render_options import RenderOptions
+
+    flags = {"size": args.size, "background": args.background, "camera": args.camera, "overlays": args.overlays,
+             "sphere_style": args.sphere_style}
+    values = {**from_file, **{k: v for k, v in flags.items() if v is not None}}
+    try:
+        return RenderOptions(**values).checked()
+    except ProxygridError as err:
+        raise CommandError(f"--{_one_flag(str(err))}") from None
+
+
+def _one_flag(message: str) -> str:
+    """'sphere_style=...: problem' -> 'sphere-style: ...: problem'."""
+    name, sep, rest = message.partition("=")
+    return name.replace("_", "-") + ": " + rest if sep and name.isidentifier() else message
 
 
 def _as_flags(message: str) -> str:
@@ -381,6 +464,67 @@ def _progress(total: int, quiet: bool, desc: str) -> Any:
     return tqdm(total=total, unit="frame", desc=desc, file=sys.stderr, dynamic_ncols=True, leave=False)
 
 
+def _image_path(out: Path, name: str, frame: int | None) -> Path:
+    """DIR/<name>.0001.png for a frame, DIR/<name>.static.png for the static deformation."""
+    return frame_path(out, name, frame, "png")
+
+
+def _check_movie_tools(movie: Path) -> None:
+    """A clear one-line error before any work when the movie extra is missing."""
+    import importlib.util
+
+    needed = ["imageio"] + (["imageio_ffmpeg"] if movie.suffix.lower() == ".mp4" else [])
+    missing = []
+    for module in needed:
+        try:
+            found = importlib.util.find_spec(module) is not None
+        except (ImportError, ValueError):
+            found = False
+        if not found:
+            missing.append(module.replace("_", "-"))
+    if missing:
+        raise CommandError(f"--movie: needs {' and '.join(missing)}: install them with "
+                           f"python -m pip install -e \".[movie]\" (or pip install {' '.join(missing)})")
+
+
+class _HeldFrames:
+    """The frames of a run, kept for the render after the mesh frames are written: each frame as the
+    rows that differ from the rest mesh (exactly), unchanged frames sharing the arrays of the one before."""
+
+    def __init__(self, rest: Any, grid: bool) -> None:
+        self.rest, self.grid = rest, grid
+        self.frames: list[tuple] = []
+        self._last: Any = None
+
+    def add(self, frame: Any) -> None:
+        import numpy as np
+
+        stats = {k: frame.stats[k] for k in ("grids", "grid_displacement") if self.grid and k in frame.stats}
+        if self._last is not None and frame.vertices is self._last.vertices:
+            self.frames.append((frame.number, None, None, None, stats))
+        else:
+            rows = np.flatnonzero(np.any(frame.vertices != self.rest, axis=1) | np.any(frame.displacement != 0, axis=1))
+            v, d = frame.vertices[rows].copy(), frame.displacement[rows].copy()
+            self.frames.append((frame.number, rows, v, d, stats))
+        self._last = frame
+
+    def __len__(self) -> int:
+        return len(self.frames)
+
+    def __iter__(self) -> Iterator[Any]:
+        import numpy as np
+
+        from .scene import Frame
+
+        vertices = displacement = None
+        for number, rows, v, d, stats in self.frames:
+            if rows is not None:
+                vertices, displacement = self.rest.copy(), np.zeros_like(self.rest)
+                vertices[rows], displacement[rows] = v, d
+                vertices.flags.writeable = displacement.flags.writeable = False
+            yield Frame(number, vertices, displacement, dict(stats))
+
+
 def _execute(job: _Job) -> int:
     from .meshio import save_mesh
 
@@ -389,12 +533,25 @@ def _execute(job: _Job) -> int:
         [None] if job.frames is None else list(range(job.frames[0], job.frames[1] + 1))
     )
     targets = [frame_path(job.out, name, n, job.format) for n in numbers]
-    _prepare_out(job, targets)
+    images = [_image_path(job.out, name, n) for n in numbers] if job.render is not None else []
+    if job.movie is not None:
+        if job.frames is None:
+            raise CommandError("--movie: a static deformation is one image; pass --frames A:B for a movie")
+        _check_movie_tools(job.movie)
+    _prepare_out(job, [*targets, *images, *([job.movie] if job.movie is not None else [])])
+    if job.render is not None:
+        from . import render  # loads pyvista and vtk: only when rendering
+
+        try:
+            job.render = render.check_options(job.render)
+        except ProxygridError as err:
+            raise CommandError(f"--{_one_flag(str(err))}") from None
 
     wall = time.perf_counter()
     scene = job.build()
     records: list[dict[str, Any]] = []
     writing = 0.0
+    held = _HeldFrames(scene.mesh.vertices, "grid" in job.render.overlays) if job.render is not None else None
     bar = _progress(len(targets), job.quiet, name)
     try:
         for frame, target in zip(_frames(scene, job), targets, strict=True):
@@ -402,6 +559,8 @@ def _execute(job: _Job) -> int:
             save_mesh(target, scene.mesh, frame.vertices)
             writing += time.perf_counter() - started
             records.append({"number": frame.number, "file": str(target), "stats": _plain_stats(frame.stats)})
+            if held is not None:
+                held.add(frame)
             if bar is not None:
                 bar.update()
     except KeyboardInterrupt:
@@ -413,7 +572,16 @@ def _execute(job: _Job) -> int:
     if bar is not None:
         bar.close()
 
+    rendered = None
+    if held is not None:
+        rendered = _render(job, scene, held, images, records)
+        if rendered is None:
+            return EXIT_INTERRUPTED
+
     summary = _summary(scene, records, job.frames is None, writing, time.perf_counter() - wall)
+    if rendered is not None:
+        summary["time"]["render"] = rendered["seconds"]
+        summary["render"] = rendered
     if job.json is not None:
         report = {
             "command": job.command,
@@ -428,6 +596,42 @@ def _execute(job: _Job) -> int:
     if not job.quiet:
         print(_summary_text(job, targets, summary))
     return EXIT_OK
+
+
+def _render(job: _Job, scene: Any, held: _HeldFrames, images: list[Path], records: list[dict[str, Any]]) -> Any:
+    """Render the held frames (and join the movie); the render's totals, or None when interrupted."""
+    from . import render
+
+    started = time.perf_counter()
+    bar = _progress(len(images), job.quiet, "render")
+    done: list[str] = []
+
+    def on_frame(frame: Any, status: str) -> None:
+        records[len(done)]["image"] = str(images[len(done)])
+        records[len(done)]["stats"]["render"] = status
+        done.append(status)
+        if bar is not None:
+            bar.update()
+
+    try:
+        try:
+            result = render.render_frames(held, job.out, scene=scene, paths=images, overwrite=job.overwrite,
+                                          on_frame=on_frame, **job.render.keywords())
+        finally:
+            if bar is not None:
+                bar.close()
+        movie_seconds = 0.0
+        if job.movie is not None:
+            t = time.perf_counter()
+            render.write_movie(result.files, job.movie, fps=scene.fps)
+            movie_seconds = time.perf_counter() - t
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted; all {len(records)} frames written, {len(done)} of {len(images)} images",
+              file=sys.stderr)
+        return None
+    return {"images": len(result.files), "rendered": result.rendered, "copied": result.copied,
+            "movie": None if job.movie is None else str(job.movie), "movie_seconds": movie_seconds,
+            "seconds": time.perf_counter() - started}
 
 
 def _frames(scene: Any, job: _Job) -> Iterator[Any]:
@@ -451,6 +655,11 @@ def _summary(scene: Any, records: list[dict[str, Any]], static: bool, writing: f
     return summary
 
 
+def _files_of(targets: list[Path], suffix: str) -> str:
+    names = [t.with_suffix("." + suffix).name for t in targets]
+    return names[0] if len(names) == 1 else f"{names[0]} ... {names[-1]}"
+
+
 def _summary_text(job: _Job, targets: list[Path], summary: dict[str, Any]) -> str:
     where = str(job.out)
     files = targets[0].name if len(targets) == 1 else f"{targets[0].name} ... {targets[-1].name}"
@@ -466,6 +675,11 @@ def _summary_text(job: _Job, targets: list[Path], summary: dict[str, Any]) -> st
         f"  solves {summary.get('solves', 0)}, factorizations {summary.get('factorizations', 0)}, "
         f"substeps {summary.get('substeps', 0)}"
     )
+    render = summary.get("render")
+    if render is not None:
+        movie = f"; movie {render['movie']}" if render["movie"] else ""
+        lines.append(f"  images {render['images']} ({_files_of(targets, 'png')}): {render['rendered']} rendered, "
+                     f"{render['copied']} copied (unchanged){movie}")
     stages = ", ".join(f"{k} {float(v):.2f}" for k, v in summary["time"].items())
     lines.append(f"  time {summary['wall']:.2f} s: {stages}")
     return "\n".join(lines)

@@ -160,6 +160,14 @@ def _grid_lines(rest: np.ndarray, q: np.ndarray, active: np.ndarray) -> pv.PolyD
     return pv.PolyData(np.nan_to_num(pts), lines=lines)
 
 
+def _publish(tmp: str, target: Path) -> None:
+    """Give a finished temporary file the usual permissions (mkstemp makes it 0600) and rename it."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
+    os.replace(tmp, target)
+
+
 def _save_png(image: np.ndarray, target: Path) -> None:
     """Write an (h, w, 3) uint8 image as PNG, atomically (a temporary file, then renamed)."""
     from PIL import Image  # pyvista's own dependency
@@ -168,7 +176,7 @@ def _save_png(image: np.ndarray, target: Path) -> None:
     os.close(fd)
     try:
         Image.fromarray(image).save(tmp, format="PNG", compress_level=1)
-        os.replace(tmp, target)
+        _publish(tmp, target)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
@@ -198,7 +206,7 @@ def _copy_png(source: Path, target: Path) -> None:
     os.close(fd)
     try:
         shutil.copyfile(source, tmp)
-        os.replace(tmp, target)
+        _publish(tmp, target)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
@@ -610,7 +618,7 @@ def write_movie(images: Sequence[str | os.PathLike], path: str | os.PathLike, fp
                     raise ProxygridError(
                         f"{target}: writing MP4 needs imageio-ffmpeg (pip install imageio-ffmpeg): {err}"
                     ) from None
-        os.replace(tmp, target)
+        _publish(tmp, target)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

@@ -49,11 +49,14 @@ __all__ = ["FORMATS", "Output", "SceneFile", "SceneSpec", "load_scene", "read_sc
 #: Output file formats, as written by `save_mesh`.
 FORMATS = ("obj", "ply")
 
-TOP_KEYS = ("mesh", "frames", "fps", "dt", "start_frame", "scheme", "material", "force", "grid", "output")
+TOP_KEYS = ("mesh", "frames", "fps", "dt", "start_frame", "scheme", "material", "force", "grid", "output", "render")
 FORCE_KEYS = ("center", "direction", "magnitude", "force_radius", "deform_radius")
 GRID_KEYS = ("resolution", "spacing", "projection", "region", "u_axis")
 OUTPUT_KEYS = ("dir", "format")
-_TABLES = {"material": MATERIAL_FIELDS, "force": FORCE_KEYS, "grid": GRID_KEYS, "output": OUTPUT_KEYS}
+RENDER_KEYS = ("view", "position", "focal_point", "up", "size", "background", "cmap", "clim", "overlays",
+               "sphere_style", "smooth_shading", "show_edges", "scalar_bar", "frame_label", "anti_aliasing")
+_TABLES = {"material": MATERIAL_FIELDS, "force": FORCE_KEYS, "grid": GRID_KEYS, "output": OUTPUT_KEYS,
+           "render": RENDER_KEYS}
 
 
 @dataclass(frozen=True)
@@ -82,6 +85,10 @@ class SceneSpec:
     frames : (int, int) or None
         The frame range, both ends included, or None if the file sets none.
     output : Output
+    render : dict
+        The keywords of `proxygrid.render.render_frames` that the ``[render]`` table sets (``camera``
+        from ``view`` or from ``position``, ``focal_point`` and ``up``); how frames look when they
+        are rendered (``--render``), not whether they are.
     """
 
     path: Path
@@ -91,6 +98,7 @@ class SceneSpec:
     options: dict[str, Any] = field(default_factory=dict)
     frames: tuple[int, int] | None = None
     output: Output = field(default_factory=Output)
+    render: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -333,6 +341,7 @@ class _Reader:
             options=options,
             frames=self.frames(doc["frames"]) if "frames" in doc else None,
             output=self.output(self.table(doc, "output")),
+            render=self.render(self.table(doc, "render")),
         )
 
     def material(self, table: dict[str, Any]) -> Material:
@@ -388,3 +397,72 @@ class _Reader:
         if fmt not in FORMATS:
             raise self.fail("output.format", f"expected one of {', '.join(FORMATS)}, got {table['format']!r}")
         return Output(out_dir, fmt)  # type: ignore[arg-type]
+
+    def boolean(self, key: str, value: Any) -> bool:
+        if not isinstance(value, bool):
+            raise self.fail(key, f"expected true or false, got {_type_name(value)}")
+        return value
+
+    def render(self, table: dict[str, Any]) -> dict[str, Any]:
+        from . import render_options as ro
+
+        self.check_keys("render", table, RENDER_KEYS)
+        out: dict[str, Any] = {}
+        explicit = [k for k in ("position", "focal_point", "up") if k in table]
+        if "view" in table and explicit:
+            raise self.fail(f"render.{explicit[0]}", "set either view or position, focal_point and up, not both")
+        if explicit and len(explicit) < 3:
+            missing = [k for k in ("position", "focal_point", "up") if k not in table]
+            raise self.fail(f"render.{missing[0]}", "missing: an explicit camera needs position, focal_point and up")
+        if "view" in table:
+            view = self.string("render.view", table["view"])
+            if view not in ro.CAMERAS:
+                raise self.fail("render.view", f"expected one of {', '.join(ro.CAMERAS)}, got {view!r}")
+            out["camera"] = view
+        if explicit:
+            camera = [self.vector(f"render.{k}", table[k]) for k in ("position", "focal_point", "up")]
+            try:
+                out["camera"] = ro.check_camera(camera)
+            except ProxygridError as err:
+                raise self.fail("render.position", _one_line(err).split(": ", 1)[1]) from None
+        if "size" in table:
+            size = table["size"]
+            if not isinstance(size, list) or len(size) != 2:
+                raise self.fail("render.size", f"expected [width, height], got {_type_name(size)}")
+            w, h = (self.integer(f"render.size[{i}]", v) for i, v in enumerate(size))
+            try:
+                out["size"] = ro.check_size((w, h))
+            except ProxygridError as err:
+                raise self.fail("render.size", _one_line(err).split(": ", 1)[1]) from None
+        for key in ("background", "cmap"):
+            if key in table:
+                out[key] = self.string(f"render.{key}", table[key])
+        if "clim" in table:
+            clim = table["clim"]
+            if not isinstance(clim, list) or len(clim) != 2:
+                raise self.fail("render.clim", f"expected [low, high], got {_type_name(clim)}")
+            low, high = (self.number(f"render.clim[{i}]", v) for i, v in enumerate(clim))
+            if not low < high:
+                raise self.fail("render.clim", f"expected [low, high] with low < high, got {clim!r}")
+            out["clim"] = (float(low), float(high))
+        if "overlays" in table:
+            overlays = table["overlays"]
+            if not isinstance(overlays, list):
+                raise self.fail("render.overlays", f"expected a list such as [\"spheres\", \"arrow\"], got "
+                                                   f"{_type_name(overlays)}")
+            names = [self.string(f"render.overlays[{i}]", v) for i, v in enumerate(overlays)]
+            for name in names:
+                if name not in ro.OVERLAYS:
+                    hint = difflib.get_close_matches(name, ro.OVERLAYS, n=1, cutoff=0.6)
+                    more = f"; did you mean {hint[0]!r}?" if hint else f"; expected some of {', '.join(ro.OVERLAYS)}"
+                    raise self.fail("render.overlays", f"unknown overlay {name!r}{more}")
+            out["overlays"] = tuple(dict.fromkeys(names))
+        if "sphere_style" in table:
+            style = self.string("render.sphere_style", table["sphere_style"])
+            if style not in ro.SPHERE_STYLES:
+                raise self.fail("render.sphere_style", f"expected one of {', '.join(ro.SPHERE_STYLES)}, got {style!r}")
+            out["sphere_style"] = style
+        for key in ("smooth_shading", "show_edges", "scalar_bar", "frame_label", "anti_aliasing"):
+            if key in table:
+                out[key] = self.boolean(f"render.{key}", table[key])
+        return out

@@ -266,10 +266,16 @@ def test_an_interrupted_run_exits_130_and_leaves_only_whole_frames(tmp_path):
 
 def test_demo_runs_the_demo_scene(tmp_path):
     out = tmp_path / "demo"
-    result = proxygrid("demo", "--out", out, "--frames", "1:2", cwd=tmp_path)
+    result = proxygrid("demo", "--out", out, "--frames", "1:2", "--size", "160x90", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    # the demo renders by default: an image next to each frame
+    assert sorted(p.name for p in out.iterdir()) == ["sheet.0001.obj", "sheet.0001.png", "sheet.0002.obj",
+                                                    "sheet.0002.png"]
+    assert f"demo frames are in {out}" in result.stdout
+    out = tmp_path / "plain"
+    result = proxygrid("demo", "--out", out, "--frames", "1:2", "--no-render", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert sorted(p.name for p in out.iterdir()) == ["sheet.0001.obj", "sheet.0002.obj"]
-    assert f"demo frames are in {out}" in result.stdout
 
 
 def test_negative_values_after_flags(tmp_path, sheet, capsys):

@@ -183,7 +183,7 @@ def test_syntax_errors_name_the_file_and_line(scene_dir):
     (FORCE + 'centre = [0, 0, 0]', "force[1].centre: unknown key; did you mean 'center'?"),
     (FORCE + FORCE + 'radius = 1', "force[2].radius: unknown key; did you mean 'force_radius'?"),
     ('zzz = 1', "zzz: unknown key; expected one of mesh, frames, fps, dt, start_frame, scheme, material, "
-                "force, grid, output"),
+                "force, grid, output, render"),
 ])
 def test_unknown_keys_name_the_nearest_valid_key(scene_dir, text, expected):
     assert error_of(scene_file(scene_dir, 'mesh = "sheet.obj"\n' + text + "\n")) == expected
@@ -281,3 +281,57 @@ def test_the_readme_example_reads(scene_dir):
     spec = read_scene_file(scene_file(scene_dir, example))
     assert spec.frames == (1, 48) and len(spec.forces) == 1 and spec.options["resolution"] == 33
     assert spec.output == Output(scene_dir / "frames", "obj")
+
+
+def test_the_render_table_reads_every_key(scene_dir):
+    path = scene_file(scene_dir, """
+        mesh = "sheet.obj"
+        [render]
+        position = [0, -2, 3]
+        focal_point = [0, 0, 0]
+        up = [0, 1, 0]
+        size = [640, 360]
+        background = "black"
+        cmap = "viridis"
+        clim = [0, 0.2]
+        overlays = ["spheres", "grid"]
+        sphere_style = "translucent"
+        smooth_shading = false
+        show_edges = true
+        scalar_bar = false
+        frame_label = false
+        anti_aliasing = true
+    """)
+    render = read_scene_file(path).render
+    assert render == {
+        "camera": ((0.0, -2.0, 3.0), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0)), "size": (640, 360), "background": "black",
+        "cmap": "viridis", "clim": (0.0, 0.2), "overlays": ("spheres", "grid"), "sphere_style": "translucent",
+        "smooth_shading": False, "show_edges": True, "scalar_bar": False, "frame_label": False, "anti_aliasing": True,
+    }
+    assert read_scene_file(scene_file(scene_dir, 'mesh = "sheet.obj"\n[render]\nview = "top"\n')).render == \
+        {"camera": "top"}
+    assert read_scene_file(scene_file(scene_dir, 'mesh = "sheet.obj"\n')).render == {}
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("[render]\nsise = [1, 2]", "render.sise: unknown key; did you mean 'size'?"),
+    ("[render]\nfocal = [0, 0, 0]", "render.focal: unknown key; did you mean 'focal_point'?"),
+    ("[render]\nview = 'sideways'", "render.view: expected one of auto, iso, front, back, right, left, top, bottom, "
+                                    "got 'sideways'"),
+    ("[render]\nview = 'top'\nposition = [0, 0, 1]", "render.position: set either view or position, focal_point "
+                                                     "and up, not both"),
+    ("[render]\nposition = [0, 0, 1]", "render.focal_point: missing: an explicit camera needs position, "
+                                       "focal_point and up"),
+    ("[render]\nposition = [0, 0, 1]\nfocal_point = [0, 0, 0]\nup = [0, 0, 1]",
+     "render.position: the up vector is along the line of sight"),
+    ("[render]\nsize = [640]", "render.size: expected [width, height], got an array"),
+    ("[render]\nsize = [640, 0]", "render.size: expected two positive integers (width, height)"),
+    ("[render]\noverlays = ['sphere']", "render.overlays: unknown overlay 'sphere'; did you mean 'spheres'?"),
+    ("[render]\noverlays = 'arrow'", "render.overlays: expected a list such as [\"spheres\", \"arrow\"], got 'arrow'"),
+    ("[render]\nsphere_style = 'solid'", "render.sphere_style: expected one of wire, translucent, got 'solid'"),
+    ("[render]\nscalar_bar = 1", "render.scalar_bar: expected true or false, got 1"),
+    ("[render]\nclim = [1, 0]", "render.clim: expected [low, high] with low < high, got [1, 0]"),
+    ("view = 'top'", "view: unknown key here; it belongs in [render]"),
+])
+def test_render_table_errors_name_the_key(scene_dir, text, expected):
+    assert error_of(scene_file(scene_dir, 'mesh = "sheet.obj"\n' + text + "\n")) == expected

@@ -1,0 +1,283 @@
+"""Off-screen renders for real (EGL, no display): pixels, a fixed camera, copied frames, options, CLI."""
+
+import json
+import math
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from proxygrid import Force, Material, ProxygridError, Scene
+
+render = pytest.importorskip("proxygrid.render")
+PIL = pytest.importorskip("PIL.Image")
+
+W, H = 320, 240
+#: A pixel "changed" when its RGB values differ by more than this in sum.
+CHANGED = 30
+#: Above the sheet, a little in front of it, looking at the origin.
+CAMERA = ((0.0, -1.6, 3.2), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0))
+CENTER = np.array([0.35, 0.15, 0.0])
+RADIUS = 0.45
+PLAIN = {"size": (W, H), "camera": CAMERA, "scalar_bar": False, "frame_label": False}
+
+
+def sheet(n=31):
+    """A flat n x n lattice sheet in z = 0 on [-1, 1]^2: (vertices, faces)."""
+    s = np.linspace(-1.0, 1.0, n)
+    x, y = np.meshgrid(s, s, indexing="ij")
+    vertices = np.column_stack([x.ravel(), y.ravel(), np.zeros(n * n)])
+    idx = np.arange(n * n).reshape(n, n)
+    a, b, c, d = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
+    return vertices, np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
+
+
+def pushed(magnitude=60.0):
+    force = Force(center=CENTER, direction=[0, 0, -1], magnitude=magnitude, force_radius=0.15,
+                  deform_radius=RADIUS)
+    return Scene(sheet(), material=Material(density=1.0, damping=4.0), forces=[force], resolution=17)
+
+
+def image(path):
+    return np.asarray(PIL.open(path).convert("RGB")).astype(int)
+
+
+def project(point, camera=CAMERA, size=(W, H), view_angle=30.0):
+    """Pixel (column, row) of a 3D point seen by a pinhole camera (VTK's vertical view angle)."""
+    pos, focal, up = (np.asarray(v, dtype=float) for v in camera)
+    f = (focal - pos) / np.linalg.norm(focal - pos)
+    right = np.cross(f, up)
+    right /= np.linalg.norm(right)
+    true_up = np.cross(right, f)
+    rel = np.asarray(point, dtype=float) - pos
+    z = rel @ f
+    t = math.tan(math.radians(view_angle) / 2)
+    return size[0] / 2 + (rel @ right) / z / t * size[1] / 2, size[1] / 2 - (rel @ true_up) / z / t * size[1] / 2
+
+
+def distances_from(center_px, shape):
+    rows, cols = np.mgrid[: shape[0], : shape[1]]
+    return np.hypot(cols - center_px[0], rows - center_px[1])
+
+
+@pytest.fixture(scope="module")
+def frames():
+    """Frames 1 (rest) and 5 (pushed) of the pushed sheet."""
+    scene = pushed()
+    held = list(scene.frames(1, 5))
+    return scene, [held[0], held[-1]]
+
+
+def test_an_image_is_not_blank(tmp_path, frames):
+    scene, (rest, _) = frames
+    summary = render.render_frames([rest], tmp_path, scene=scene, size=(W, H))  # auto camera, bar and label
+    img = image(summary.files[0])
+    assert img.shape == (H, W, 3)
+    assert img.std() > 20
+    not_background = np.abs(img - 255).sum(axis=2) > CHANGED
+    assert not_background.sum() > 0.15 * W * H
+    assert summary.rendered == 1 and summary.copied == 0
+    umask = os.umask(0)
+    os.umask(umask)
+    assert summary.files[0].stat().st_mode & 0o777 == 0o666 & ~umask  # not mkstemp's 0600
+
+
+def test_pixels_change_near_the_force_and_not_far_from_it(tmp_path, frames):
+    scene, pair = frames
+    summary = render.render_frames(pair, tmp_path, scene=scene, overlays=(), **PLAIN)
+    rest, deformed = (image(f) for f in summary.files)
+    changed = np.abs(deformed - rest).sum(axis=2) > CHANGED
+    center = project(CENTER)
+    r_px = np.hypot(*np.subtract(project(CENTER + [RADIUS, 0, 0]), center))
+    dist = distances_from(center, changed.shape)
+    assert changed.sum() > 0.3 * math.pi * r_px**2, changed.sum()  # the dent is seen
+    assert changed[dist > 1.25 * r_px].sum() == 0  # and nothing moves outside the deformation sphere
+    assert changed[dist < 0.5 * r_px].mean() > 0.5
+
+
+def test_the_overlays_show_where_the_force_is(tmp_path, frames):
+    scene, (_, deformed) = frames
+    off = image(render.render_frames([deformed], tmp_path / "off", scene=scene, overlays=(), **PLAIN).files[0])
+    on = image(render.render_frames([deformed], tmp_path / "on", scene=scene, overlays=("spheres", "arrow"),
+                                    **PLAIN).files[0])
+    diff = np.abs(on - off).sum(axis=2) > CHANGED
+    center = project(CENTER)
+    r_px = np.hypot(*np.subtract(project(CENTER + [RADIUS, 0, 0]), center))
+    dist = distances_from(center, diff.shape)
+    assert diff.sum() > 200
+    rows, cols = np.nonzero(diff)
+    # the drawing is centred on the force and held within its deformation sphere (the arrow a little above)
+    assert np.hypot(cols.mean() - center[0], rows.mean() - center[1]) < 0.35 * r_px
+    assert diff[dist <= 1.3 * r_px].sum() > 0.95 * diff.sum()
+    # the arrow comes from above the surface: pixels straight "above" the center (up the picture) change
+    tip_from = project(CENTER + [0, 0, RADIUS + 0.15])
+    assert tip_from[1] < center[1]
+    column = diff[int(tip_from[1]) : int(center[1]), int(round(center[0])) - 2 : int(round(center[0])) + 3]
+    assert column.any(axis=1).mean() > 0.8
+
+
+def test_the_camera_does_not_move(tmp_path):
+    still = Scene(sheet(), forces=[])
+    # every frame rendered anew: the pictures are identical, bit for bit
+    summary = render.render_frames(still, tmp_path / "a", first=1, last=4, size=(W, H), frame_label=False,
+                                   copy_unchanged=False)
+    assert summary.rendered == 4
+    first = image(summary.files[0])
+    assert all(np.array_equal(image(f), first) for f in summary.files[1:])
+    # the same scene with copies: the later frames are copies of the first (and counted as such)
+    frames = list(still.frames(1, 4))
+    summary = render.render_frames(frames, tmp_path / "b", scene=still, size=(W, H), frame_label=False)
+    assert (summary.rendered, summary.copied) == (1, 3)
+    assert summary.status == ["rendered", "copied", "copied", "copied"]
+    assert [f.stats["render"] for f in frames] == summary.status
+    assert all(f.read_bytes() == summary.files[0].read_bytes() for f in summary.files[1:])
+    assert np.array_equal(image(summary.files[0]), first)
+
+
+def test_an_unchanged_frame_is_copied_with_its_own_frame_number(tmp_path):
+    held = Scene(sheet(), forces=[Force(center=CENTER, direction=[0, 0, -1], magnitude=0.0, force_radius=0.15,
+                                        deform_radius=RADIUS)])
+    summary = render.render_frames(held, tmp_path, first=1, last=3, size=(W, H))
+    assert (summary.rendered, summary.copied) == (1, 2)
+    a, b = image(summary.files[0]), image(summary.files[1])
+    differs = np.abs(a - b).sum(axis=2) > 0
+    rows, cols = np.nonzero(differs)
+    assert differs.any()  # the frame number
+    assert rows.max() < H // 6 and cols.max() < W // 2  # and nothing but the label in the upper left corner
+
+
+@pytest.mark.parametrize("options, starts", [
+    ({"size": (0, 240)}, "size="),
+    ({"overlays": ("spheres", "nope")}, "overlays: unknown 'nope'"),
+    ({"sphere_style": "solid"}, "sphere_style='solid'"),
+    ({"camera": "sideways"}, "camera='sideways'"),
+    ({"camera": ((0, 0, 1), (0, 0, 1), (0, 1, 0))}, "camera="),
+    ({"camera": ((0, 0, 1), (0, 0, 0), (0, 0, 2))}, "camera="),
+    ({"background": "notacolor"}, "background='notacolor'"),
+    ({"cmap": "nocmap"}, "cmap='nocmap'"),
+    ({"clim": (1.0, 0.0)}, "clim="),
+])
+def test_bad_options_are_a_clear_error(tmp_path, options, starts):
+    still = Scene(sheet(5), forces=[])
+    with pytest.raises(ProxygridError) as info:
+        render.render_frames(still, tmp_path, first=1, last=1, **options)
+    assert str(info.value).startswith(starts), str(info.value)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_existing_image_is_kept_without_overwrite(tmp_path):
+    still = Scene(sheet(5), forces=[])
+    (tmp_path / "mesh.0002.png").write_bytes(b"keep")
+    with pytest.raises(ProxygridError, match="mesh.0002.png: exists"):
+        render.render_frames(still, tmp_path, first=1, last=2, name="mesh", size=(64, 48))
+    assert (tmp_path / "mesh.0002.png").read_bytes() == b"keep" and not (tmp_path / "mesh.0001.png").exists()
+
+
+# ---------------------------------------------------------------------------------------------- CLI
+
+
+def write_scene(folder, frames="[1, 4]"):
+    vertices, faces = sheet(9)
+    lines = [f"v {x} {y} {z}" for x, y, z in vertices] + [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in faces]
+    (folder / "sheet.obj").write_text("\n".join(lines) + "\n")
+    path = folder / "scene.toml"
+    path.write_text(textwrap.dedent(f"""
+        mesh = "sheet.obj"
+        frames = {frames}
+        [[force]]
+        center = [0, 0, 0]
+        direction = [0, 0, -1]
+        magnitude = {{1 = 0, 3 = 50}}
+        force_radius = 0.3
+        deform_radius = 0.7
+        [grid]
+        resolution = 9
+        [render]
+        size = [160, 120]
+        background = "#203040"
+    """))
+    return path
+
+
+def proxygrid(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "proxygrid", *map(str, args)], capture_output=True, text=True,
+                          cwd=cwd, timeout=120)
+
+
+def test_cli_render_and_movie_end_to_end(tmp_path):
+    scene = write_scene(tmp_path, frames="[1, 6]")
+    out, movie, stats = tmp_path / "out", tmp_path / "wobble.gif", tmp_path / "stats.json"
+    result = proxygrid("run", scene, "--out", out, "--movie", movie, "--json", stats, "--camera", "top",
+                       "--overlays", "spheres,arrow,grid")
+    assert result.returncode == 0, result.stderr
+    names = sorted(p.name for p in out.iterdir())
+    assert names == sorted([f"sheet.000{k}.obj" for k in range(1, 7)] + [f"sheet.000{k}.png" for k in range(1, 7)])
+    assert PIL.open(out / "sheet.0003.png").size == (160, 120)  # the file's [render] size
+    assert tuple(image(out / "sheet.0001.png")[-1, 0]) == (0x20, 0x30, 0x40)  # and background
+    with PIL.open(movie) as gif:
+        assert gif.n_frames == 6
+    data = json.loads(stats.read_text())
+    render_stats = data["summary"]["render"]
+    assert render_stats["images"] == 6 and render_stats["rendered"] + render_stats["copied"] == 6
+    assert data["summary"]["time"]["render"] > 0
+    assert [f["stats"]["render"] for f in data["frames"]].count("copied") == render_stats["copied"]
+    assert data["frames"][2]["image"].endswith("sheet.0003.png")
+    assert "images 6" in result.stdout and "movie" in result.stdout
+
+
+def test_cli_render_checks_existing_images_first_and_bad_flags(tmp_path):
+    scene = write_scene(tmp_path)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "sheet.0003.png").write_bytes(b"keep")
+    result = proxygrid("run", scene, "--out", out, "--render")
+    assert result.returncode == 2 and result.stderr.startswith(f"proxygrid: error: {out / 'sheet.0003.png'}: exists")
+    assert sorted(p.name for p in out.iterdir()) == ["sheet.0003.png"]  # nothing computed
+    for args, starts in [
+        (["--movie", tmp_path / "x.avi"], "--movie: "),
+        (["--render", "--size", "12by4"], "--size: "),
+        (["--render", "--camera", "1,2:3"], "--camera: "),
+        (["--render", "--overlays", "arrows"], "--overlays: "),
+        (["--render", "--sphere-style", "solid"], "--sphere-style: "),
+        (["--render", "--background", "nocolor"], "--background: "),
+    ]:
+        result = proxygrid("run", scene, "--out", tmp_path / "o2", *args)
+        assert result.returncode == 2, (args, result.stderr)
+        lines = result.stderr.splitlines()
+        assert len(lines) == 1 and lines[0].startswith(f"proxygrid: error: {starts}"), lines
+    assert not (tmp_path / "o2").exists() or not any((tmp_path / "o2").iterdir())
+
+
+def test_cli_movie_without_imageio_is_one_line_telling_how_to_install(tmp_path):
+    scene = write_scene(tmp_path)
+    code = textwrap.dedent(f"""
+        import sys
+        sys.modules["imageio"] = None  # as if the movie extra were not installed
+        from proxygrid.cli import main
+        sys.exit(main(["run", {str(scene)!r}, "--out", {str(tmp_path / "out")!r}, "--movie", "m.gif"]))
+    """)
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert result.returncode == 2
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("proxygrid: error: --movie: needs imageio"), lines
+    assert 'pip install -e ".[movie]"' in lines[0]
+    assert not (tmp_path / "out").exists()
+
+
+def test_commands_without_rendering_load_no_render_library(tmp_path):
+    scene = write_scene(tmp_path)
+    code = textwrap.dedent(f"""
+        import sys
+        from proxygrid.cli import main
+        assert main(["--help"]) == 0 and main(["run", "--help"]) == 0
+        assert main(["run", {str(scene)!r}, "--out", {str(tmp_path / "out")!r}, "--quiet"]) == 0
+        heavy = sorted({{m.split(".")[0] for m in sys.modules}} & {{"pyvista", "vtk", "vtkmodules", "imageio"}})
+        print(heavy, file=sys.stderr)
+    """)
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert result.stderr.strip().splitlines()[-1] == "[]"
+    assert "--render" in result.stdout and "--movie" in result.stdout
