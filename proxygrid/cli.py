@@ -269,7 +269,7 @@ def build_parser() -> argparse.ArgumentParser:
 _VALUE_OPTIONS = frozenset(
     [*FLAGS.values(), "--frames", "--camera"]
 )
-_NEGATIVE_VALUE = re.compile(r"-\s*(\d|\.\d)[\d.eE+\-,\s]*")
+_NEGATIVE_VALUE = re.compile(r"-\s*(\d|\.\d)[\d.eE+\-,:\s]*")
 
 
 def _glue_negative_values(argv: Sequence[str]) -> list[str]:

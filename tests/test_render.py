@@ -228,7 +228,9 @@ def test_cli_render_and_movie_end_to_end(tmp_path):
     assert "images 6" in result.stdout and "movie" in result.stdout
 
 
-def test_cli_render_checks_existing_images_first_and_bad_flags(tmp_path):
+def test_cli_render_checks_existing_images_first_and_bad_flags(tmp_path, capsys):
+    from proxygrid.cli import main
+
     scene = write_scene(tmp_path)
     out = tmp_path / "out"
     out.mkdir()
@@ -244,9 +246,8 @@ def test_cli_render_checks_existing_images_first_and_bad_flags(tmp_path):
         (["--render", "--sphere-style", "solid"], "--sphere-style: "),
         (["--render", "--background", "nocolor"], "--background: "),
     ]:
-        result = proxygrid("run", scene, "--out", tmp_path / "o2", *args)
-        assert result.returncode == 2, (args, result.stderr)
-        lines = result.stderr.splitlines()
+        assert main(["run", str(scene), "--out", str(tmp_path / "o2"), *map(str, args)]) == 2, args
+        lines = capsys.readouterr().err.splitlines()
         assert len(lines) == 1 and lines[0].startswith(f"proxygrid: error: {starts}"), lines
     assert not (tmp_path / "o2").exists() or not any((tmp_path / "o2").iterdir())
 
@@ -281,3 +282,19 @@ def test_commands_without_rendering_load_no_render_library(tmp_path):
     assert result.returncode == 0, result.stderr
     assert result.stderr.strip().splitlines()[-1] == "[]"
     assert "--render" in result.stdout and "--movie" in result.stdout
+
+
+def test_cli_deform_static_renders_one_image_with_an_explicit_camera(tmp_path):
+    from proxygrid.cli import main
+
+    write_scene(tmp_path)
+    out = tmp_path / "out"
+    args = ["deform", str(tmp_path / "sheet.obj"), "--center", "0,0,0", "--direction", "0,0,-1", "--magnitude", "50",
+            "--force-radius", "0.3", "--deform-radius", "0.7", "--resolution", "9", "--out", str(out), "--quiet",
+            "--render", "--size", "96x64", "--camera", "-0.5,-2,3:0,0,0:0,0,1", "--sphere-style", "translucent"]
+    assert main(args) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["sheet.static.obj", "sheet.static.png"]
+    assert PIL.open(out / "sheet.static.png").size == (96, 64)
+    assert main([*args[:-8], "--frames", "1:2", "--movie", str(tmp_path / "m.mp4"), "--overwrite"]) == 0
+    assert (tmp_path / "m.mp4").stat().st_size > 0
+    assert main([*args[:-8], "--movie", str(tmp_path / "m.gif"), "--overwrite"]) == 2  # one image, no movie
