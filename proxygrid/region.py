@@ -103,7 +103,8 @@ def select_pieces(prep: PreparedMesh, inside_ids: np.ndarray) -> list[Piece]:
     # faces adjacent through manifold edges
     e = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
     owner = np.tile(np.arange(m), 3)
-    _, inverse, counts = np.unique(e, axis=0, return_inverse=True, return_counts=True)
+    keys = e[:, 0].astype(np.int64) * len(prep.vertices) + e[:, 1]  # one integer per edge: a fast unique
+    _, inverse, counts = np.unique(keys, return_inverse=True, return_counts=True)
     inverse = inverse.ravel()
     two = counts[inverse] == 2
     order = np.argsort(inverse[two], kind="stable")
@@ -112,12 +113,18 @@ def select_pieces(prep: PreparedMesh, inside_ids: np.ndarray) -> list[Piece]:
     count, labels = connected_components(graph, directed=False)
     f_order = np.argsort(labels, kind="stable")
     f_bounds = np.searchsorted(labels[f_order], np.arange(count + 1))
-    # larger pieces first, so a vertex shared with a sliver moves with the larger piece
+    # larger pieces first, so a vertex shared with a sliver moves with the larger piece; pieces of
+    # equal size in an order set by their vertices' positions, so the result does not depend on how
+    # the mesh numbers its vertices and faces
     sizes = np.diff(f_bounds)
+    piece_faces = [faces[f_order[f_bounds[k] : f_bounds[k + 1]]] for k in range(count)]
+    order = sorted(range(count), key=lambda k: -sizes[k])
+    if len(set(sizes.tolist())) < count:
+        order = sorted(order, key=lambda k: (-sizes[k], _position_key(prep.vertices, piece_faces[k])))
     claimed = np.zeros(0, dtype=np.int64)
     pieces = []
-    for k in np.argsort(-sizes, kind="stable"):
-        pf = faces[f_order[f_bounds[k] : f_bounds[k + 1]]]
+    for k in order:
+        pf = piece_faces[k]
         verts = np.unique(pf.ravel())
         inside = np.isin(verts, inside_ids, assume_unique=True)
         enclosed = bool(inside.all())
@@ -127,3 +134,10 @@ def select_pieces(prep: PreparedMesh, inside_ids: np.ndarray) -> list[Piece]:
             claimed = np.union1d(claimed, verts[inside])
         pieces.append(Piece(verts, np.searchsorted(verts, pf), inside, enclosed))
     return pieces
+
+
+def _position_key(vertices: np.ndarray, piece_faces: np.ndarray) -> tuple[float, ...]:
+    """The positions of a piece's vertices in lexicographic order, flattened: the same whatever the
+    numbering, so pieces of equal size are ordered by where they are."""
+    p = vertices[np.unique(piece_faces.ravel())]
+    return tuple(p[np.lexsort(p.T[::-1])].ravel().tolist())
