@@ -14,7 +14,8 @@ from solver import Coefficients, static_solve
 from ._errors import ProxygridError
 from .model import Force, ForceState, Material
 from .proxy import Projection, ProxyGrid, RegionKind, build_proxy
-from .region import PreparedMesh, Sphere, select_pieces, vertices_in_spheres
+from .region import PreparedMesh, select_pieces
+from .shapes import Shape, overlap, vertices_in_shapes
 
 PROJECTIONS = ("conformal", "planar", "boundary-first")
 REGIONS = ("sphere", "box")
@@ -50,8 +51,14 @@ def check_options(resolution: Any, spacing: Any, projection: Any, region: Any, u
     return axis
 
 
+def shape_of(s: ForceState, scale: float = 1.0) -> Shape:
+    """The deformation region of a force: its sphere, or for a line force its capsule."""
+    a, b = s.segment
+    return Shape(a, b, scale * float(s.deform_radius))
+
+
 def group_forces(states: Sequence[ForceState]) -> list[list[int]]:
-    """Indices of forces grouped so that forces whose deformation spheres overlap share a group."""
+    """Indices of forces grouped so that forces whose deformation regions overlap share a group."""
     n = len(states)
     parent = list(range(n))
 
@@ -61,22 +68,29 @@ def group_forces(states: Sequence[ForceState]) -> list[list[int]]:
             i = parent[i]
         return i
 
-    if n > 1:
+    if n > 1 and all(s.end is None for s in states):
         c = np.array([s.center for s in states])
         r = np.array([s.deform_radius for s in states])
         close = np.linalg.norm(c[:, None] - c[None, :], axis=2) < r[:, None] + r[None, :]
         for i, j in zip(*np.nonzero(np.triu(close, 1)), strict=True):
             parent[find(int(i))] = find(int(j))
+    elif n > 1:
+        shapes = [shape_of(s) for s in states]
+        for i in range(n):
+            for j in range(i + 1, n):
+                if overlap(shapes[i], shapes[j]):
+                    parent[find(i)] = find(j)
     groups: dict[int, list[int]] = {}
     for i in range(n):
         groups.setdefault(find(i), []).append(i)
     return list(groups.values())
 
 
-def region_spheres(states: Sequence[ForceState], region: str) -> list[Sphere]:
-    """The balls that gather a group's patch: the deformation spheres, or the box's circumball."""
+def region_shapes(states: Sequence[ForceState], region: str) -> list[Shape]:
+    """The shapes that gather a group's patch: the deformation spheres (capsules for line forces),
+    or the box's circumball."""
     scale = math.sqrt(2.0) * BOX_BALL_MARGIN if region == "box" else 1.0
-    return [Sphere(np.asarray(s.center, float), scale * s.deform_radius) for s in states]
+    return [shape_of(s, scale) for s in states]
 
 
 @dataclass
@@ -108,7 +122,9 @@ def proxies_for(
     With ``timings``, seconds are added under "region", "projection" and "grid".
     """
     start = time.perf_counter()
-    inside = vertices_in_spheres(prep, region_spheres(states, region))
+    if region == "box" and any(s.kind == "line" for s in states):
+        raise ProxygridError("region='box' is the thesis's square around a point: line forces need region='sphere'")
+    inside = vertices_in_shapes(prep, region_shapes(states, region))
     pieces = select_pieces(prep, inside)
     if timings is not None:
         timings["region"] = timings.get("region", 0.0) + (time.perf_counter() - start)

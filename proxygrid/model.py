@@ -13,6 +13,9 @@ from ._errors import SceneError
 from .keyframes import Track, track
 
 
+KINDS = ("sphere", "line", "radial")
+
+
 class ForceState(NamedTuple):
     """A force at one frame: plain values."""
 
@@ -21,10 +24,18 @@ class ForceState(NamedTuple):
     magnitude: float
     force_radius: float
     deform_radius: float
+    kind: str = "sphere"
+    end: np.ndarray | None = None  # the segment's second point, for kind "line"
 
     @property
     def on(self) -> bool:
         return self.magnitude != 0.0
+
+    @property
+    def segment(self) -> tuple[np.ndarray, np.ndarray]:
+        """(a, b): the segment the force acts along (a == b for a point force)."""
+        a = np.asarray(self.center, dtype=float)
+        return a, (a if self.end is None else np.asarray(self.end, dtype=float))
 
 
 @dataclass(frozen=True, eq=False)
@@ -44,6 +55,15 @@ class Force:
         Radius of the loaded area around the center (> 0).
     deform_radius : float or {frame: float}
         Radius of the deformation sphere: nothing outside it moves (> 0).
+    kind : {"sphere", "line", "radial"}
+        "sphere" (default): the load along ``direction`` on the nodes within ``force_radius`` of
+        ``center``. "line": the load spread along the segment from ``center`` to ``end``; the force
+        region and the deformation region are the capsules of those radii around it (a finger or an
+        edge pressing). "radial": the load along the surface's own outward normal at each node
+        (``direction`` is ignored and may be None): a positive magnitude inflates, a negative one
+        sucks in.
+    end : (3,) float or {frame: (3,)}, optional
+        The second end of a "line" force's segment (required for "line", unused otherwise).
     """
 
     center: Any
@@ -51,16 +71,29 @@ class Force:
     magnitude: Any
     force_radius: Any
     deform_radius: Any
+    kind: str = "sphere"
+    end: Any = None
     tracks: dict[str, Track] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise SceneError(f"force.kind={self.kind!r}: expected one of {KINDS}")
+        direction = self.direction
+        if self.kind == "radial" and direction is None:
+            direction = [0.0, 0.0, 1.0]  # unused: the load follows the surface's normal
         tracks = {
             "center": track("force.center", self.center, vector=True),
-            "direction": track("force.direction", self.direction, vector=True),
+            "direction": track("force.direction", direction, vector=True),
             "magnitude": track("force.magnitude", self.magnitude),
             "force_radius": track("force.force_radius", self.force_radius),
             "deform_radius": track("force.deform_radius", self.deform_radius),
         }
+        if self.kind == "line":
+            if self.end is None:
+                raise SceneError("force.end: a line force needs its second point, end=[x, y, z]")
+            tracks["end"] = track("force.end", self.end, vector=True)
+        elif self.end is not None:
+            raise SceneError(f"force.end: only a line force has an end (this force's kind is {self.kind!r})")
         norms = np.linalg.norm(tracks["direction"].values, axis=1)
         if np.any(norms == 0):
             raise SceneError("force.direction: must not be the zero vector")
@@ -82,6 +115,8 @@ class Force:
             magnitude=t["magnitude"].at(frame),
             force_radius=t["force_radius"].at(frame),
             deform_radius=t["deform_radius"].at(frame),
+            kind=self.kind,
+            end=t["end"].at(frame) if "end" in t else None,
         )
 
     @property
@@ -90,14 +125,16 @@ class Force:
         return np.unique(np.concatenate([t.frames for t in self.tracks.values()]))
 
 
-MATERIAL_FIELDS = ("b", "c", "d", "density", "damping", "su0", "su1", "sv0", "sv1")
+MATERIAL_FIELDS = ("b", "c", "d", "density", "damping", "su0", "su1", "sv0", "sv1", "yield_limit", "creep")
 
 
 class MaterialState(NamedTuple):
-    """A material at one frame: the solver's coefficients and the four boundary slopes."""
+    """A material at one frame: the solver's coefficients, the four boundary slopes, plasticity."""
 
     coefficients: Coefficients
     slopes: tuple[float, float, float, float]
+    yield_limit: float = 0.0
+    creep: float = 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -116,6 +153,12 @@ class Material:
     su0, su1, sv0, sv1 : float or {frame: float}
         Slopes at the clamped edge of the region toward -u, +u, -v, +v, along the region's normal
         (0: the deformed surface leaves its surroundings with no crease).
+    yield_limit : float or {frame: float}
+        Plasticity (scenes): the elastic displacement, as a fraction of the deformation radius,
+        below which the body stays purely elastic (>= 0).
+    creep : float or {frame: float}
+        Plasticity (scenes), per second (>= 0): how fast the part of the displacement beyond the
+        yield becomes permanent. 0 (the default) is a purely elastic body.
     """
 
     b: Any = 1.0
@@ -127,6 +170,8 @@ class Material:
     su1: Any = 0.0
     sv0: Any = 0.0
     sv1: Any = 0.0
+    yield_limit: Any = 0.0
+    creep: Any = 0.0
     tracks: dict[str, Track] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -149,4 +194,10 @@ class Material:
         except SolverError as err:
             where = "" if len(self.key_frames) == 1 else f" at frame {frame:g}"
             raise SceneError(f"material{where}: {err}".replace("coefficient ", "")) from None
-        return MaterialState(coefficients, (v["su0"], v["su1"], v["sv0"], v["sv1"]))
+        for name in ("yield_limit", "creep"):
+            if v[name] < 0:
+                where = "" if len(self.key_frames) == 1 else f" at frame {frame:g}"
+                raise SceneError(f"material{where}: {name}={v[name]:g}: must be >= 0")
+        return MaterialState(
+            coefficients, (v["su0"], v["su1"], v["sv0"], v["sv1"]), v["yield_limit"], v["creep"]
+        )

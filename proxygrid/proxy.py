@@ -15,6 +15,7 @@ import transfer
 from .flatten import flatten
 from .model import ForceState
 from .region import Piece, PreparedMesh
+from .shapes import Shape, distance_to_segment, sample_spheres
 
 Projection = Literal["conformal", "planar", "boundary-first"]
 RegionKind = Literal["sphere", "box"]
@@ -53,6 +54,9 @@ class ProxyGrid:
         Where the region's edge really is (sphere regions): for an active node and each stencil ray
         of ``solver.RAYS`` whose first node is fixed, the fraction of the step at which the surface
         leaves the sphere (NaN elsewhere); None for the box. ``solver`` clamps at that true edge.
+    node_normal : (M, N, 3) float
+        Each node's outward unit normal (the mesh's area-weighted vertex normals, in its winding,
+        interpolated at the node; NaN off the patch): the direction of a "radial" force's load.
     """
 
     grid: transfer.Grid
@@ -65,6 +69,7 @@ class ProxyGrid:
     uv: np.ndarray
     piece: Piece
     edge: np.ndarray | None = None
+    node_normal: np.ndarray | None = None
 
     @property
     def h(self) -> float:
@@ -80,19 +85,36 @@ class ProxyGrid:
         return None if any(slopes) else self.edge
 
     def load(self, forces: list[ForceState]) -> np.ndarray:
-        """The (M, N, 3) pressure: magnitude times direction on active nodes within a force radius."""
+        """The (M, N, 3) pressure on the active nodes within a force radius of the center:
+        magnitude times direction, or along each node's own outward normal for a radial force. A
+        line force spreads its load along the segment as the superposition of sphere forces all
+        along it: magnitude times the length of the segment within the force radius of the node
+        over the ball's diameter (1 on the segment's middle, falling to 0 at the capsule's edge)."""
         m, n = self.grid.shape
         f = np.zeros((m, n, 3))
         for s in forces:
             if s.magnitude == 0:
                 continue
-            dist = np.linalg.norm(self.node_rest - s.center, axis=2)
+            if s.end is None:
+                dist = np.linalg.norm(self.node_rest - s.center, axis=2)
+                weight = 1.0
+            else:
+                dist = distance_to_segment(self.node_rest, *s.segment)
+                weight = line_weight(self.node_rest, *s.segment, s.force_radius)
             hit = self.active & (dist <= s.force_radius * (1 + SPHERE_EDGE_TOL))  # NaN rest positions compare False
-            f[hit] += s.magnitude * s.direction
+            if s.end is not None:
+                hit &= weight > 0
+                weight = weight[hit][:, None]
+            if s.kind == "radial":
+                f[hit] += s.magnitude * weight * self.node_normal[hit]
+            else:
+                f[hit] += s.magnitude * weight * s.direction
         return f
 
 
-def edge_fractions(rest: np.ndarray, active: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
+def edge_fractions(
+    rest: np.ndarray, active: np.ndarray, centers: np.ndarray, radii: np.ndarray, shapes=None
+) -> np.ndarray:
     """Where the surface leaves the spheres along each stencil ray from an active node (issue 8).
 
     For an active node A and a ray of ``solver.RAYS`` whose first node B is fixed, theta in (0, 1] is
@@ -118,8 +140,8 @@ def edge_fractions(rest: np.ndarray, active: np.ndarray, centers: np.ndarray, ra
             bi, bj = np.clip(p[off] - di, 0, m - 1), np.clip(q[off] - dj, 0, n - 1)
             b[off] = 2 * a[off] - rest[bi, bj]
         d = b - a
-        theta = np.zeros(len(p))
-        for c, rad in zip(centers, radii, strict=True):
+        theta = np.zeros(len(p)) if shapes is None else _capsule_exits(a, d, shapes)
+        for c, rad in zip(centers, radii, strict=True) if shapes is None else ():
             f = a - c
             A = np.einsum("ij,ij->i", d, d)
             B = 2 * np.einsum("ij,ij->i", f, d)
@@ -133,6 +155,43 @@ def edge_fractions(rest: np.ndarray, active: np.ndarray, centers: np.ndarray, ra
         theta = np.where(off | ~np.isfinite(theta), 1.0, theta)
         edge[p, q, r] = np.clip(theta, 1e-12, 1.0)
     return edge
+
+
+def line_weight(points: np.ndarray, a: np.ndarray, b: np.ndarray, radius: float) -> np.ndarray:
+    """The length of the segment a-b inside the ball of ``radius`` around each point, over 2 radius."""
+    d = b - a
+    length = float(np.linalg.norm(d))
+    if length == 0.0:
+        return (np.linalg.norm(points - a, axis=-1) < radius).astype(float)
+    e = d / length
+    rel = points - a
+    t0 = rel @ e
+    y2 = np.einsum("...i,...i->...", rel, rel) - t0 * t0
+    with np.errstate(invalid="ignore"):
+        half = np.sqrt(np.maximum(radius * radius - y2, 0.0))
+    chord = np.clip(t0 + half, 0.0, length) - np.clip(t0 - half, 0.0, length)
+    return np.where(np.isfinite(chord), chord, 0.0) / (2.0 * radius)
+
+
+def _capsule_exits(a: np.ndarray, d: np.ndarray, shapes, iterations: int = 40) -> np.ndarray:
+    """For chords a + t d (t in [0, 1]) starting inside some capsules, the largest among those
+    capsules of the first t where the chord leaves it (1 if it does not), by bisection."""
+    best = np.zeros(len(a))
+    for sh in shapes:
+        inside = distance_to_segment(a, sh.a, sh.b) < sh.radius
+        if not inside.any():
+            continue
+        a_in, d_in = a[inside], d[inside]
+        lo, hi = np.zeros(len(a_in)), np.ones(len(a_in))
+        out_at_end = distance_to_segment(a_in + d_in, sh.a, sh.b) >= sh.radius
+        for _ in range(iterations):
+            mid = (lo + hi) / 2
+            out = distance_to_segment(a_in + mid[:, None] * d_in, sh.a, sh.b) >= sh.radius
+            hi = np.where(out, mid, hi)
+            lo = np.where(out, lo, mid)
+        t = np.where(out_at_end, (lo + hi) / 2, 1.0)
+        best[inside] = np.maximum(best[inside], t)
+    return best
 
 
 def grid_size(half_width: float, resolution: int | None, spacing: float | None) -> tuple[float, int]:
@@ -195,18 +254,33 @@ def build_proxy(
     points = prep.vertices[piece.vertices]
     centers = np.array([s.center for s in forces])
     radii = np.array([s.deform_radius for s in forces])
+    lines = any(s.end is not None for s in forces)
+    shapes = [Shape(*s.segment, float(s.deform_radius)) for s in forces]
+    mids = np.array([(sh.a + sh.b) / 2 for sh in shapes])
     # centred on the forces that push (a moving force's wake spheres have magnitude 0), so the grid
     # moves with the force rather than with its wake
     pushing = np.array([s.magnitude != 0 for s in forces])
-    anchor = centers[pushing].mean(axis=0) if pushing.any() else centers.mean(axis=0)
-    fl = flatten(points, piece.faces, center=anchor, method=projection, u_axis=u_axis,
-                 spheres=(centers, radii) if region == "sphere" else None)
+    anchor = mids[pushing].mean(axis=0) if pushing.any() else mids.mean(axis=0)
+    if region != "sphere":
+        balls = None
+    elif lines:
+        parts = [sample_spheres(sh, sh.radius / 8) for sh in shapes]
+        balls = (np.concatenate([c for c, _ in parts]), np.concatenate([np.full(len(c), r) for c, r in parts]))
+    else:
+        balls = (centers, radii)
+    fl = flatten(points, piece.faces, center=anchor, method=projection, u_axis=u_axis, spheres=balls)
     flattened = time.perf_counter()
     uv = fl.uv
     # each force center's (u,v): that of its nearest piece vertex, shifted by the in-plane offset
-    nearest = np.argmin(
-        np.linalg.norm(points[None, :, :] - centers[:, None, :], axis=2), axis=1
-    ) if len(forces) > 1 else None
+    if lines:
+        ends = np.concatenate([np.array([sh.a for sh in shapes]), np.array([sh.b for sh in shapes])])
+        near_ends = np.argmin(np.linalg.norm(points[None, :, :] - ends[:, None, :], axis=2), axis=1)
+        offsets = np.linalg.norm(uv[near_ends], axis=1).reshape(2, -1).max(axis=0)
+        nearest = None
+    else:
+        nearest = np.argmin(
+            np.linalg.norm(points[None, :, :] - centers[:, None, :], axis=2), axis=1
+        ) if len(forces) > 1 else None
     if region == "box":
         # the thesis's rectangle: the square bounding the disc is the grid, clamped on its border,
         # so the plate is the same whatever the resolution
@@ -216,6 +290,8 @@ def build_proxy(
         reach = radii
         if nearest is not None:
             reach = radii + np.linalg.norm(uv[nearest], axis=1)
+        elif lines:
+            reach = radii + offsets
         inside_uv = uv[piece.inside]
         farthest = float(np.linalg.norm(inside_uv, axis=1).max()) if inside_uv.size else 0.0
         half = max(float(reach.max()), farthest)
@@ -230,6 +306,18 @@ def build_proxy(
     tri = points[fl.faces[loc.face[loc.inside]]]
     rest[loc.inside] = np.einsum("pk,pkd->pd", loc.bary[loc.inside], tri)
     rest = rest.reshape(n, n, 3)
+    # each node's outward normal: the area-weighted vertex normals (in the mesh's own winding)
+    # interpolated at the node, so the field is smooth across faces
+    pf = piece.faces
+    fn = np.cross(points[pf[:, 1]] - points[pf[:, 0]], points[pf[:, 2]] - points[pf[:, 0]])
+    vn = np.zeros_like(points)
+    for k in range(3):
+        np.add.at(vn, pf[:, k], fn)
+    corners = vn[piece.faces[loc.face[loc.inside]]]
+    nn = np.einsum("pk,pkd->pd", loc.bary[loc.inside], corners)
+    node_normal = np.full((n * n, 3), np.nan)
+    node_normal[loc.inside] = nn / np.maximum(np.linalg.norm(nn, axis=1, keepdims=True), np.finfo(float).tiny)
+    node_normal = node_normal.reshape(n, n, 3)
 
     ring = np.zeros((n, n), dtype=bool)
     ring[1:-1, 1:-1] = True
@@ -239,10 +327,13 @@ def build_proxy(
         box = np.abs(uv).max(axis=1) < half - BOX_EDGE_TOL * h
         moved_local = np.flatnonzero(box)
     else:
-        dist = np.linalg.norm(rest[:, :, None, :] - centers[None, None, :, :], axis=3)
+        if lines:
+            dist = np.stack([distance_to_segment(rest, sh.a, sh.b) for sh in shapes], axis=2)
+        else:
+            dist = np.linalg.norm(rest[:, :, None, :] - centers[None, None, :, :], axis=3)
         active = ring & np.any(dist < radii * (1 - SPHERE_EDGE_TOL), axis=2)
         moved_local = np.flatnonzero(piece.inside)
-        edge = edge_fractions(rest, active, centers, radii)
+        edge = edge_fractions(rest, active, centers, radii, shapes=shapes if lines else None)
     W = transfer.barycentric_matrix(uv[moved_local], grid)
     if timings is not None:
         timings["projection"] = timings.get("projection", 0.0) + (flattened - start)
@@ -258,4 +349,5 @@ def build_proxy(
         uv=uv,
         piece=piece,
         edge=edge,
+        node_normal=node_normal,
     )

@@ -32,10 +32,11 @@ from solver import Coefficients, Stepper, static_solve
 from solver.stepper import SCHEMES
 
 from ._errors import ProxygridError, SceneError
-from .deform import DeformReport, check_options, group_forces, proxies_for
+from .deform import DeformReport, check_options, group_forces, proxies_for, shape_of
 from .meshio import Mesh, load_mesh
 from .model import Force, ForceState, Material
 from .prepared import prepared
+from .shapes import vertices_in_shapes
 from .proxy import ProxyGrid
 
 #: The stages a frame's time is reported in, seconds.
@@ -116,7 +117,8 @@ def _frame_number(name: str, value: Any) -> int:
 
 
 def _sphere_key(s: ForceState) -> tuple:
-    return (tuple(float(x) for x in s.center), float(s.deform_radius))
+    end = None if s.end is None else tuple(float(x) for x in s.end)
+    return (tuple(float(x) for x in s.center), float(s.deform_radius), end)
 
 
 def _without_contained(spheres: list[ForceState]) -> list[ForceState]:
@@ -127,8 +129,10 @@ def _without_contained(spheres: list[ForceState]) -> list[ForceState]:
         if k not in seen or (s.on and not seen[k].on):
             seen[k] = s
     unique = list(seen.values())
+    capsules = [s for s in unique if s.end is not None]  # line forces: exact repeats only
+    unique = [s for s in unique if s.end is None]
     if len(unique) < 2:
-        return unique
+        return unique + capsules
     c = np.array([s.center for s in unique])
     r = np.array([s.deform_radius for s in unique])
     gap = np.linalg.norm(c[:, None] - c[None, :], axis=2) + r[:, None] - r[None, :]  # <= 0: i inside j
@@ -140,7 +144,7 @@ def _without_contained(spheres: list[ForceState]) -> list[ForceState]:
         dropped = (not s.on) and any(not (inside[j, i] and j > i) for j in owners)
         if not dropped:
             keep.append(s)
-    return keep
+    return keep + capsules
 
 
 class Scene:
@@ -310,6 +314,8 @@ class Scene:
         self._disp = np.zeros((w, 3))
         self._vel = np.zeros((w, 3))
         self._ids = np.zeros(0, dtype=np.int64)  # welded vertices that may be nonzero in _disp, _vel
+        self._plastic: np.ndarray | None = None  # permanent displacement of the rest shape (welded)
+        self._plastic_ids = np.zeros(0, dtype=np.int64)
         self._peak = 0.0
         self._last: Frame | None = None
         rest = self.mesh.vertices.copy()
@@ -371,12 +377,11 @@ class Scene:
         ) > tol
         if not moving[ids].any():
             return []
-        tree = self._prep.tree
         keep = []
         for s in self._spheres:
-            idx = np.asarray(tree.query_ball_point(s.center, s.deform_radius), dtype=np.int64)
+            idx = vertices_in_shapes(self._prep, [shape_of(s)])
             if idx.size and moving[idx].any():
-                keep.append(ForceState(s.center, s.direction, 0.0, s.force_radius, s.deform_radius))
+                keep.append(s._replace(magnitude=0.0))
         return keep
 
     def _build_group(
@@ -449,6 +454,7 @@ class Scene:
         disp[self._ids] = 0.0
         vel[self._ids] = 0.0
         touched = []
+        changed_plastic = False
         for group in groups.values():
             for patch in group.patches:
                 st, proxy = patch.stepper, patch.proxy
@@ -501,6 +507,9 @@ class Scene:
                             patch.settled = signature
                     timings["solve"] += time.perf_counter() - t2
                 counts["factorizations"] += st.factorizations - before
+                if mat.creep > 0 and not st.at_rest:
+                    flowed = self._plastic_flow(patch, group, mat, load, interval)
+                    changed_plastic = changed_plastic or flowed
                 t3 = time.perf_counter()
                 if not st.at_rest:
                     ids = proxy.moved
@@ -512,7 +521,12 @@ class Scene:
         self._groups = groups
         self._spheres = spheres
         ids = np.unique(np.concatenate(touched)) if touched else np.zeros(0, dtype=np.int64)
-        changed = bool(counts["solves"]) or ids.size != self._ids.size or not np.array_equal(ids, self._ids)
+        changed = (
+            bool(counts["solves"])
+            or changed_plastic
+            or ids.size != self._ids.size
+            or not np.array_equal(ids, self._ids)
+        )
         self._ids = ids
         if ids.size:
             self._peak = max(self._peak, float(np.linalg.norm(disp[ids], axis=1).max()))
@@ -544,14 +558,42 @@ class Scene:
         weld = self.mesh.weld_index
         mark = np.zeros(len(self._disp), dtype=bool)
         mark[ids] = True
+        if self._plastic is not None:
+            mark[self._plastic_ids] = True
         loaded = np.flatnonzero(mark[weld])
         d = np.zeros_like(self.mesh.vertices)
         d[loaded] = self._disp[weld[loaded]]
+        if self._plastic is not None:
+            d[loaded] += self._plastic[weld[loaded]]
         v = self.mesh.vertices.copy()
         v[loaded] += d[loaded]
         v.flags.writeable = False
         d.flags.writeable = False
         return v, d
+
+    def _plastic_flow(self, patch: _Patch, group: _Group, mat, load: np.ndarray, interval: float) -> bool:
+        """Creep over one frame interval: the part of the elastic displacement beyond the yield
+        becomes permanent at the rate ``creep`` (exactly, as exp(-creep t) over the interval); the
+        rest shape moves by it and the elastic state gives it up. True if anything flowed."""
+        st, proxy = patch.stepper, patch.proxy
+        radius = max(s.deform_radius for s in group.spheres)
+        limit = mat.yield_limit * radius
+        q = st.displacement
+        mag = np.linalg.norm(q, axis=2)
+        excess = np.maximum(mag - limit, 0.0)
+        if not excess.any():
+            return False
+        fraction = -math.expm1(-mat.creep * interval)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            dp = np.where(mag[..., None] > 0, (fraction * excess / mag)[..., None] * q, 0.0)
+        st.set_state(q - dp, st.velocity, load)
+        patch.settled = None
+        if self._plastic is None:
+            self._plastic = np.zeros_like(self._disp)
+        ids = proxy.moved
+        self._plastic[ids] += proxy.W @ dp.reshape(-1, 3)
+        self._plastic_ids = np.union1d(self._plastic_ids, ids)
+        return True
 
     def _restep(self, old: Stepper, proxy: ProxyGrid, coefficients: Coefficients, slopes) -> Stepper:
         """A stepper with new slopes, carrying the state of the old one."""
