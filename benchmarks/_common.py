@@ -1,0 +1,234 @@
+"""What the studies share: timing, tables, CSV, plots (matplotlib, imported lazily) and test meshes."""
+
+from __future__ import annotations
+
+import csv
+import functools
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+MESHES = ROOT / ".." / "shared" / "meshes"
+BUNNY = MESHES / "stanford-bunny.obj"
+
+
+@dataclass
+class StudyResult:
+    """One study's outcome: its tables (rows of plain values), the figures written and key numbers.
+
+    ``key`` holds the few numbers that the README quotes and the suite's test checks for sanity.
+    """
+
+    name: str
+    title: str
+    tables: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
+    key: dict[str, Any] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+    files: list[Path] = field(default_factory=list)
+    skipped: str | None = None
+    seconds: float = 0.0
+
+
+# ------------------------------------------------------------------ timing
+def best_of(fn: Callable[[], Any], repeat: int = 3, budget: float = 2.0) -> tuple[float, Any]:
+    """(least wall time of up to ``repeat`` calls, the last result); stops early past ``budget`` s."""
+    best, out, spent = math.inf, None, 0.0
+    for _ in range(max(1, repeat)):
+        t0 = time.perf_counter()
+        out = fn()
+        dt = time.perf_counter() - t0
+        best, spent = min(best, dt), spent + dt
+        if spent > budget:
+            break
+    return best, out
+
+
+# ---------------------------------------------------------------- numbers
+def orders(errors: Sequence[float], sizes: Sequence[float]) -> list[float]:
+    """Observed orders between successive entries: log(e_i / e_{i+1}) / log(s_i / s_{i+1}), s a step size.
+
+    The first entry is NaN (no predecessor)."""
+    out = [math.nan]
+    for i in range(1, len(errors)):
+        e0, e1, s0, s1 = errors[i - 1], errors[i], sizes[i - 1], sizes[i]
+        ok = e0 > 0 and e1 > 0 and s0 != s1
+        out.append(math.log(e0 / e1) / math.log(s0 / s1) if ok else math.nan)
+    return out
+
+
+def fitted_order(errors: Sequence[float], sizes: Sequence[float]) -> float:
+    """The least-squares slope of log(error) against log(step size)."""
+    e, s = np.asarray(errors, float), np.asarray(sizes, float)
+    ok = e > 0
+    if ok.sum() < 2:
+        return math.nan
+    return float(np.polyfit(np.log(s[ok]), np.log(e[ok]), 1)[0])
+
+
+# ----------------------------------------------------------------- output
+def _fmt(value: Any, spec: str | None) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    if spec:
+        return format(value, spec)
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
+
+
+def print_table(title: str, rows: list[dict[str, Any]], columns: Sequence[str] | None = None,
+                formats: dict[str, str] | None = None) -> None:
+    """Print rows as an aligned text table under a title."""
+    formats = formats or {}
+    if not rows:
+        print(f"\n{title}\n  (no rows)")
+        return
+    cols = list(columns) if columns else list(rows[0])
+    cells = [[_fmt(r.get(c), formats.get(c)) for c in cols] for r in rows]
+    width = [max(len(c), *(len(row[k]) for row in cells)) for k, c in enumerate(cols)]
+    print(f"\n{title}")
+    print("  " + "  ".join(c.rjust(w) for c, w in zip(cols, width, strict=True)))
+    for row in cells:
+        print("  " + "  ".join(x.rjust(w) for x, w in zip(row, width, strict=True)))
+
+
+def write_csv(path: Path, rows: list[dict[str, Any]]) -> Path:
+    """Write rows (dicts with the same keys, in order of first appearance) as CSV."""
+    keys: list[str] = []
+    for r in rows:
+        keys.extend(k for k in r if k not in keys)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=keys)
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: ("" if v is None else v) for k, v in r.items()})
+    return path
+
+
+def pyplot():
+    """matplotlib.pyplot on the Agg backend, or None when matplotlib is not installed."""
+    try:
+        import matplotlib
+    except ImportError:
+        return None
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plt.rcParams.update({"figure.dpi": 80, "font.size": 9, "axes.grid": True, "grid.alpha": 0.3})
+    return plt
+
+
+def save_figure(fig, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    return path
+
+
+# ----------------------------------------------------------------- meshes
+def lattice(spacing: float, half: float, z: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """A flat regular lattice in z = 0 with vertices on (i spacing, j spacing), |x|, |y| <= half."""
+    k = int(round(half / spacing))
+    x = np.arange(-k, k + 1) * spacing
+    X, Y = np.meshgrid(x, x, indexing="ij")
+    n = x.size
+    V = np.c_[X.ravel(), Y.ravel(), np.full(n * n, z)]
+    idx = np.arange(n * n).reshape(n, n)
+    a, b, c, d = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
+    return V, np.r_[np.c_[a, b, c], np.c_[a, c, d]]
+
+
+def random_sheet(n_points: int, half: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """A randomly triangulated flat square sheet: a jittered lattice of about ``n_points``, Delaunay."""
+    from scipy.spatial import Delaunay
+
+    rng = np.random.default_rng(seed)
+    k = int(np.sqrt(n_points))
+    g = np.linspace(-half, half, k)
+    X, Y = np.meshgrid(g, g, indexing="ij")
+    pts = np.c_[X.ravel(), Y.ravel()]
+    jitter = rng.uniform(-0.35, 0.35, pts.shape) * (g[1] - g[0])
+    border = (np.abs(pts) >= half - 1e-12).any(axis=1)
+    pts[~border] += jitter[~border]
+    tri = Delaunay(pts)
+    return np.c_[pts, np.zeros(len(pts))], tri.simplices.astype(np.int64)
+
+
+def have_bunny() -> bool:
+    return BUNNY.exists()
+
+
+@functools.lru_cache(maxsize=4)
+def bunny(level: int = 0):
+    """The Stanford bunny (welded) midpoint-subdivided ``level`` times, as a proxygrid Mesh."""
+    import trimesh
+
+    import proxygrid as pg
+
+    base = pg.load_mesh(BUNNY)
+    v, f = base.welded_vertices, base.welded_faces
+    for _ in range(level):
+        v, f = trimesh.remesh.subdivide(v, f)
+    return pg.load_mesh((v, f), name=f"bunny-sub{level}")
+
+
+@functools.lru_cache(maxsize=4)
+def sphere(subdivisions: int, radius: float = 1.0):
+    """An icosphere (10 * 4^s + 2 vertices) as a proxygrid Mesh."""
+    import trimesh
+
+    import proxygrid as pg
+
+    s = trimesh.creation.icosphere(subdivisions=subdivisions, radius=radius)
+    return pg.load_mesh((np.asarray(s.vertices), np.asarray(s.faces)), name=f"sphere-{subdivisions}")
+
+
+def surface_area(vertices: np.ndarray, faces: np.ndarray) -> float:
+    t = vertices[faces]
+    return float(0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1).sum())
+
+
+def bunny_force_site():
+    """The site of benchmarks.scene_fps: the top of the bunny's head, pushed down, with a deformation
+    radius covering about 5 % of the surface: (center, direction, deformation radius)."""
+    m = bunny(0)
+    V = m.welded_vertices
+    area = surface_area(V, m.welded_faces)
+    radius = float(np.sqrt(0.05 * area / np.pi))
+    center = V[np.argmax(V[:, 1])]
+    return center, np.array([0.0, -1.0, 0.0]), radius
+
+
+@functools.lru_cache(maxsize=1)
+def bunny_flat_site(candidates: int = 300, seed: int = 0):
+    """The flattest of ``candidates`` seeded bunny vertices at the radius of ``bunny_force_site`` (the
+    smallest spread off the fitted plane), pushed inward along that plane's normal: (center,
+    direction, deformation radius). It lies on the bunny's back."""
+    from proxygrid.prepared import prepared
+
+    m = bunny(0)
+    V = m.welded_vertices
+    tree = prepared(m).tree
+    radius = bunny_force_site()[2]
+    rng = np.random.default_rng(seed)
+    best = (math.inf, 0, np.zeros(3))
+    for i in rng.choice(len(V), size=candidates, replace=False):
+        P = V[tree.query_ball_point(V[i], radius)]
+        P = P - P.mean(axis=0)
+        _, s, vt = np.linalg.svd(P, full_matrices=False)
+        spread = s[2] / math.sqrt(len(P))
+        if spread < best[0]:
+            best = (spread, int(i), vt[2])
+    _, i, normal = best
+    if normal @ (V[i] - V.mean(axis=0)) > 0:  # outward: push against it
+        normal = -normal
+    return V[i].copy(), normal, radius
