@@ -9,8 +9,9 @@ faces : (m, 3) int64 triangles into `vertices`. From files, trimesh splits quads
     (c, d, a) and fans larger polygons from their first corner; (m, k) arrays are fanned (0, i, i+1).
 welded view : the physics runs on the mesh welded by position. ``weld_index`` (n,) maps each loaded
     vertex to its welded vertex, ``welded_vertices`` (w, 3) are the first copies' positions,
-    ``welded_faces`` (k, 3) are the faces whose three welded corners are distinct (``welded_face_index``
-    says which faces they are); ``Mesh.unweld`` brings welded values back to the loaded vertices.
+    ``welded_faces`` (k, 3) are the faces whose three welded corners are distinct, each repeat of a face
+    dropped (``welded_face_index`` says which faces they are); ``Mesh.unweld`` brings welded values back
+    to the loaded vertices.
 
 Writing keeps the loaded vertex count and order, the faces and the UVs, and recomputes vertex normals
 for the new shape. Importing this module imports numpy and scipy only: trimesh is imported when a
@@ -89,7 +90,9 @@ class Mesh:
     -----
     Arrays are stored as read-only copies, so the welded view and `kdtree` never go stale.
     Faces that are degenerate after welding (two corners on one welded vertex) are left out of
-    `welded_faces`; duplicate faces are kept.
+    `welded_faces`, and so are repeats of a face (the same three welded corners in the same
+    winding): only the first copy is kept. A face and its reverse are both kept. The loaded `faces`
+    keep them all.
     """
 
     vertices: NDArray[np.float64]
@@ -120,6 +123,18 @@ class Mesh:
             & (welded_faces_all[:, 1] != welded_faces_all[:, 2])
             & (welded_faces_all[:, 2] != welded_faces_all[:, 0])
         )
+        # a face repeated on the same three welded corners in the same winding counts once: copies
+        # would make every edge of it non-manifold and cut the surface apart there (a face and its
+        # reverse, a two-sided sliver, are both kept)
+        if keep.any():
+            kept = welded_faces_all[keep]
+            corners = np.take_along_axis(
+                kept, (np.argmin(kept, axis=1)[:, None] + np.arange(3)) % 3, axis=1
+            )
+            _, first_copy = np.unique(corners, axis=0, return_index=True)
+            unique = np.zeros(int(keep.sum()), dtype=bool)
+            unique[first_copy] = True
+            keep[np.flatnonzero(keep)[~unique]] = False
         values = {
             "source": source,
             "name": str(self.name),
