@@ -68,8 +68,9 @@ class Frame:
     stats : dict
         "solves", "factorizations", "substeps" (counts for this frame), "skipped" (None, or why the
         frame needed no solve), "time" (seconds by stage: region, projection, grid, factorization,
-        solve, transfer), "grids" (the proxy grids in use) and "grid_displacement" (each grid's
-        (M, N, 3) node displacement as solved).
+        solve, transfer), "grids" (the proxy grids in use), "grid_displacement" (each grid's
+        (M, N, 3) node displacement as solved) and "unmoved" (pieces of a region left unmoved, such
+        as a closed piece wholly inside a sphere, each with why).
     """
 
     number: int
@@ -93,6 +94,7 @@ class _Group:
     key: tuple
     spheres: list[ForceState]
     patches: list[_Patch] = field(default_factory=list)
+    unmoved: list[str] = field(default_factory=list)  # pieces of the region left unmoved, and why
 
 
 def _count_substeps(fps: float, dt: float) -> int:
@@ -263,10 +265,11 @@ class Scene:
         states = [s for s in (f.at(k) for f in self.forces) if s.on]
         disp = np.zeros_like(self._prep.vertices)
         solves = 0
-        grids, grid_disp = [], []
+        grids, grid_disp, unmoved = [], [], []
         for group in group_forces(states):
             g_states = [states[i] for i in group]
-            for proxy in self._proxies(g_states, wake=False, timings=timings):
+            report = DeformReport()
+            for proxy in self._proxies(g_states, wake=False, timings=timings, report=report):
                 grids.append(proxy)
                 load = proxy.load(g_states)
                 if not load.any() and not any(mat.slopes):
@@ -281,6 +284,7 @@ class Scene:
                 timings["solve"] += t1 - t0
                 timings["transfer"] += time.perf_counter() - t1
                 solves += 1
+            unmoved.extend(report.skipped)
         stats = {
             "solves": solves,
             "factorizations": solves,
@@ -289,6 +293,7 @@ class Scene:
             "time": timings,
             "grids": grids,
             "grid_displacement": grid_disp,
+            "unmoved": unmoved,
         }
         d = self.mesh.unweld(disp)
         return Frame(int(frame), self.mesh.vertices + d, d, stats)
@@ -345,10 +350,13 @@ class Scene:
             "time": dict.fromkeys(STAGES, 0.0),
             "grids": [],
             "grid_displacement": [],
+            "unmoved": [],
         }
         return Frame(k, *self._arrays, stats)
 
-    def _proxies(self, spheres: list[ForceState], *, wake: bool, timings: dict) -> list[ProxyGrid]:
+    def _proxies(
+        self, spheres: list[ForceState], *, wake: bool, timings: dict, report: DeformReport | None = None
+    ) -> list[ProxyGrid]:
         spacing = self.spacing
         if spacing is None and wake and self.region == "sphere":
             radius = max(s.deform_radius for s in spheres if s.on) if any(s.on for s in spheres) else None
@@ -362,7 +370,7 @@ class Scene:
             projection=self.projection,
             region=self.region,
             u_axis=self.u_axis,
-            report=DeformReport(),
+            report=DeformReport() if report is None else report,
             timings=timings,
         )
 
@@ -389,7 +397,10 @@ class Scene:
     ) -> _Group:
         wake = any(not s.on for s in spheres)
         group = _Group(key, spheres)
-        for proxy in self._proxies(spheres, wake=wake, timings=timings):
+        report = DeformReport()
+        proxies = self._proxies(spheres, wake=wake, timings=timings, report=report)
+        group.unmoved = list(report.skipped)
+        for proxy in proxies:
             t0 = time.perf_counter()
             stepper = Stepper(
                 proxy.shape + (3,),
@@ -550,6 +561,7 @@ class Scene:
             "time": timings,
             "grids": [p.proxy for g in groups.values() for p in g.patches],
             "grid_displacement": [p.stepper.displacement for g in groups.values() for p in g.patches],
+            "unmoved": [note for g in groups.values() for note in g.unmoved],
         }
         return Frame(k, *self._arrays, stats)
 

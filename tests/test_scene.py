@@ -170,3 +170,17 @@ def test_readme_scene_example(tmp_path):
     assert abs(np.abs(frame.displacement).max() / 4.563e-05 - 1) < 0.02
     assert scene.summary()["solves"] == 470
     assert len(list(tmp_path.glob("sheet.*.obj"))) == 48
+
+
+def test_a_closed_piece_inside_the_sphere_is_reported_unmoved():
+    import trimesh
+
+    v, f = MESH
+    blob = trimesh.creation.icosphere(subdivisions=2, radius=0.05)
+    both = (np.vstack([v, blob.vertices + [0.0, 0.0, 0.1]]), np.vstack([f, blob.faces + len(v)]))
+    scene = Scene(both, Material(damping=5.0), [held(radius=0.4)], resolution=17)
+    fr = scene.frame(2)
+    assert len(fr.stats["unmoved"]) == 1 and "closed piece" in fr.stats["unmoved"][0]
+    assert np.abs(fr.displacement[len(v):]).max() == 0
+    assert np.abs(fr.displacement[: len(v)]).max() > 0
+    assert scene.static(2).stats["unmoved"] == fr.stats["unmoved"]
