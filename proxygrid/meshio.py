@@ -964,8 +964,27 @@ def _write_atomic(target: Path, write: Callable[[IO[bytes]], None]) -> None:
 
 
 def _rows(prefix: str, values: NDArray) -> str:
-    """Text lines 'prefix a b c' with the shortest decimals that read back to the same float64."""
-    return "".join(prefix + " ".join(map(repr, row)) + "\n" for row in values.tolist())
+    """Text lines 'prefix a b c' with the shortest decimals that read back to the same float64 (one
+    %-format over the whole array, no Python loop over rows)."""
+    values = np.asarray(values, dtype=np.float64)
+    if values.size == 0:
+        return ""
+    line = prefix + " ".join(["%r"] * values.shape[1]) + "\n"
+    return (line * len(values)) % tuple(values.ravel().tolist())
+
+
+def _obj_face_lines(mesh: Mesh) -> str:
+    """The 'f' lines, the same for every frame of a mesh: made once and kept on it."""
+    cached = getattr(mesh, "_proxygrid_obj_faces", None)
+    if cached is None:
+        f = (mesh.faces + 1).astype(np.int64)
+        if mesh.uv is not None:
+            line, cols = "f %d/%d/%d %d/%d/%d %d/%d/%d\n", np.repeat(f, 3, axis=1)
+        else:
+            line, cols = "f %d//%d %d//%d %d//%d\n", np.repeat(f, 2, axis=1)
+        cached = (line * len(f)) % tuple(cols.ravel().tolist()) if len(f) else ""
+        object.__setattr__(mesh, "_proxygrid_obj_faces", cached)
+    return cached
 
 
 def _write_obj(fh: IO[bytes], mesh: Mesh, vertices: NDArray, normals: NDArray) -> None:
@@ -976,12 +995,7 @@ def _write_obj(fh: IO[bytes], mesh: Mesh, vertices: NDArray, normals: NDArray) -
     if mesh.uv is not None:
         out.append(_rows("vt ", mesh.uv))
     out.append(_rows("vn ", normals))
-    f = mesh.faces + 1
-    if mesh.uv is not None:
-        lines = "".join(f"f {a}/{a}/{a} {b}/{b}/{b} {c}/{c}/{c}\n" for a, b, c in f.tolist())
-    else:
-        lines = "".join(f"f {a}//{a} {b}//{b} {c}//{c}\n" for a, b, c in f.tolist())
-    out.append(lines)
+    out.append(_obj_face_lines(mesh))
     fh.write("".join(out).encode("utf-8"))
 
 
