@@ -36,7 +36,7 @@ from .deform import DeformReport, check_options, group_forces, proxies_for, shap
 from .meshio import Mesh, load_mesh
 from .model import Force, ForceState, Material
 from .prepared import prepared
-from .shapes import vertices_in_shapes
+from .shapes import inside_any
 from .proxy import ProxyGrid
 
 #: The stages a frame's time is reported in, seconds.
@@ -385,12 +385,9 @@ class Scene:
         ) > tol
         if not moving[ids].any():
             return []
-        keep = []
-        for s in self._spheres:
-            idx = vertices_in_shapes(self._prep, [shape_of(s)])
-            if idx.size and moving[idx].any():
-                keep.append(s._replace(magnitude=0.0))
-        return keep
+        # a sphere is kept while some moving vertex lies in it
+        points = self._prep.vertices[ids[moving[ids]]]
+        return [s._replace(magnitude=0.0) for s in self._spheres if inside_any(points, [shape_of(s)]).any()]
 
     def _build_group(
         self, key: tuple, spheres: list[ForceState], coefficients: Coefficients, slopes, timings, counts

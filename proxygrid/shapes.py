@@ -78,18 +78,27 @@ def sample_spheres(shape: Shape, spacing: float) -> tuple[np.ndarray, np.ndarray
 
 
 def vertices_in_shapes(prep: PreparedMesh, shapes: Sequence[Shape]) -> np.ndarray:
-    """Sorted welded indices of the vertices strictly inside any of the shapes (KD-tree ball queries
-    along each segment, then the exact distance)."""
-    found = []
-    for s in shapes:
-        centers, r = sample_spheres(s, s.radius / 2)
-        hits = prep.tree.query_ball_point(centers, r)
-        idx = np.unique(np.concatenate([np.asarray(h, dtype=np.int64) for h in hits])) if len(centers) > 1 else (
-            np.asarray(hits[0], dtype=np.int64)
-        )
-        if idx.size:
-            d = distance_to_segment(prep.vertices[idx], s.a, s.b)
-            found.append(idx[d < s.radius])
-    if not found:
+    """Sorted welded indices of the vertices strictly inside any of the shapes (one KD-tree query of
+    balls along every segment, then the exact distance)."""
+    if not shapes:
         return np.zeros(0, dtype=np.int64)
-    return np.unique(np.concatenate(found))
+    parts = [sample_spheres(s, s.radius / 2) for s in shapes]
+    centers = np.concatenate([c for c, _ in parts])
+    radii = np.concatenate([np.full(len(c), r) for c, r in parts])
+    hits = prep.tree.query_ball_point(centers, radii)
+    lists = [np.asarray(h, dtype=np.int64) for h in hits]
+    cand = np.unique(np.concatenate(lists)) if len(lists) > 1 else np.sort(lists[0])
+    if cand.size == 0:
+        return cand
+    return cand[inside_any(prep.vertices[cand], shapes)]
+
+
+def inside_any(points: np.ndarray, shapes: Sequence[Shape]) -> np.ndarray:
+    """Whether each point lies strictly inside any of the shapes."""
+    inside = np.zeros(len(points), dtype=bool)
+    for s in shapes:
+        rest = ~inside
+        if not rest.any():
+            break
+        inside[rest] = distance_to_segment(points[rest], s.a, s.b) < s.radius
+    return inside
