@@ -11,6 +11,8 @@ options and where the frames go::
     [material]
     density = 1.0
     damping = {1 = 0.0, 24 = 4.0}          # keyframes: {frame = value}, linear between keys
+    yield_limit = 0.05                     # plasticity: beyond 5 % of the deformation radius,
+    creep = 2.0                            # the displacement becomes permanent at this rate per second
 
     [[force]]
     center = {1 = [-0.5, 0, 0], 48 = [0.5, 0, 0]}
@@ -18,6 +20,15 @@ options and where the frames go::
     magnitude = {1 = 0.0, 12 = 200.0}
     force_radius = 0.15
     deform_radius = 0.45
+
+    [[force]]                              # a line force: an edge pressing along a segment
+    kind = "line"                          # "sphere" (default), "line" or "radial"
+    center = [0, -0.3, 0]
+    end = [0, 0.3, 0]                      # the segment's second point (line forces only)
+    direction = [0, 0, -1]                 # optional for a radial force (it pushes along the normal)
+    magnitude = 100.0
+    force_radius = 0.05
+    deform_radius = 0.3
 
     [grid]
     resolution = 33
@@ -42,7 +53,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from ._errors import ProxygridError, SceneError
-from .model import MATERIAL_FIELDS, Force, Material
+from .model import KINDS, MATERIAL_FIELDS, Force, Material
 
 __all__ = ["FORMATS", "Output", "SceneFile", "SceneSpec", "load_scene", "read_scene_file"]
 
@@ -50,7 +61,9 @@ __all__ = ["FORMATS", "Output", "SceneFile", "SceneSpec", "load_scene", "read_sc
 FORMATS = ("obj", "ply")
 
 TOP_KEYS = ("mesh", "frames", "fps", "dt", "start_frame", "scheme", "material", "force", "grid", "output", "render")
-FORCE_KEYS = ("center", "direction", "magnitude", "force_radius", "deform_radius")
+FORCE_KEYS = ("center", "direction", "magnitude", "force_radius", "deform_radius", "kind", "end")
+#: The [[force]] keys every force needs (``direction`` too, but for a radial force; ``end`` for a line force).
+FORCE_REQUIRED = ("center", "magnitude", "force_radius", "deform_radius")
 GRID_KEYS = ("resolution", "spacing", "projection", "region", "u_axis")
 OUTPUT_KEYS = ("dir", "format")
 RENDER_KEYS = ("view", "position", "focal_point", "up", "size", "background", "cmap", "clim", "overlays",
@@ -333,11 +346,16 @@ class _Reader:
         if "u_axis" in grid:
             options["u_axis"] = self.vector("grid.u_axis", grid["u_axis"])
 
+        forces = self.forces(doc.get("force", []))
+        lines = [k for k, f in enumerate(forces, start=1) if f.kind == "line"]
+        if options.get("region") == "box" and lines:
+            raise self.fail("grid.region", f"'box' is the thesis's square around a point; force[{lines[0]}] is a "
+                                           "line force and needs region = \"sphere\"")
         return SceneSpec(
             path=self.path,
             mesh=mesh,
             material=self.material(self.table(doc, "material")),
-            forces=self.forces(doc.get("force", [])),
+            forces=forces,
             options=options,
             frames=self.frames(doc["frames"]) if "frames" in doc else None,
             output=self.output(self.table(doc, "output")),
@@ -361,13 +379,24 @@ class _Reader:
         for k, table in enumerate(value, start=1):
             where = f"force[{k}]"
             self.check_keys(where, table, FORCE_KEYS)
-            missing = [key for key in FORCE_KEYS if key not in table]
+            kind = self.string(f"{where}.kind", table.get("kind", "sphere"))
+            if kind not in KINDS:
+                raise self.fail(f"{where}.kind", f"expected one of {', '.join(KINDS)}, got {kind!r}")
+            needed = [*FORCE_REQUIRED[:1], *(() if kind == "radial" else ("direction",)), *FORCE_REQUIRED[1:]]
+            missing = [key for key in needed if key not in table]
             if missing:
                 raise self.fail(where, f"missing {', '.join(missing)}")
-            values = {
-                key: self.keyframed(f"{where}.{key}", table[key], vector=key in ("center", "direction"))
-                for key in FORCE_KEYS
+            if kind == "line" and "end" not in table:
+                raise self.fail(f"{where}.end", "missing: a line force needs its second point, end = [x, y, z]")
+            if kind != "line" and "end" in table:
+                raise self.fail(f"{where}.end", f"only a line force has an end (this force's kind is {kind!r}); "
+                                                'set kind = "line"')
+            values: dict[str, Any] = {
+                key: self.keyframed(f"{where}.{key}", table[key], vector=key in ("center", "direction", "end"))
+                for key in FORCE_KEYS if key in table and key != "kind"
             }
+            values.setdefault("direction", None)
+            values["kind"] = kind
             try:
                 forces.append(Force(**values))
             except ProxygridError as err:

@@ -335,3 +335,88 @@ def test_the_render_table_reads_every_key(scene_dir):
 ])
 def test_render_table_errors_name_the_key(scene_dir, text, expected):
     assert error_of(scene_file(scene_dir, 'mesh = "sheet.obj"\n' + text + "\n")) == expected
+
+
+# ---------------------------------------------------------------------------------------------- issue 9
+
+LINE = """
+[[force]]
+kind = "line"
+center = [-0.3, 0.0, 0.0]
+end = {1 = [0.3, 0.0, 0.0], 10 = [0.3, 0.2, 0.0]}
+direction = [0.0, 0.0, -1.0]
+magnitude = 10.0
+force_radius = 0.1
+deform_radius = 0.4
+"""
+RADIAL = """
+[[force]]
+kind = "radial"
+center = [0.0, 0.0, 0.0]
+magnitude = -5.0
+force_radius = 0.2
+deform_radius = 0.6
+"""
+
+
+def test_kinds_of_force_and_plasticity_read(scene_dir):
+    path = scene_file(scene_dir, 'mesh = "sheet.obj"\n' + FORCE + LINE + RADIAL + textwrap.dedent("""
+        [material]
+        yield_limit = 0.05
+        creep = {1 = 0.0, 10 = 4.0}
+    """))
+    spec = read_scene_file(path)
+    sphere, line, radial = spec.forces
+    assert (sphere.kind, line.kind, radial.kind) == ("sphere", "line", "radial")
+    assert sphere.end is None and radial.end is None
+    np.testing.assert_allclose(line.at(1).end, [0.3, 0.0, 0.0])
+    np.testing.assert_allclose(line.at(5.5).end, [0.3, 0.1, 0.0])
+    assert radial.at(1).magnitude == -5.0  # no direction needed: it follows the surface's normal
+    state = spec.material.at(5.5)
+    assert state.yield_limit == 0.05 and state.creep == pytest.approx(2.0)
+    # the scene builds and the line force moves the sheet
+    frames = list(load_scene(path).scene.frames(1, 3))
+    assert np.abs(frames[-1].displacement).max() > 0
+
+
+def test_a_radial_force_may_give_a_direction(scene_dir):
+    text = RADIAL.replace('kind = "radial"', 'kind = "radial"\ndirection = [0, 0, 1]')
+    assert read_scene_file(scene_file(scene_dir, 'mesh = "sheet.obj"\n' + text)).forces[0].kind == "radial"
+
+
+@pytest.mark.parametrize("text, expected", [
+    (FORCE + 'kind = "cone"', "force[1].kind: expected one of sphere, line, radial, got 'cone'"),
+    (FORCE + "kind = 1", "force[1].kind: expected a string, got 1"),
+    (FORCE + "knid = 'line'", "force[1].knid: unknown key; did you mean 'kind'?"),
+    (FORCE + "end = [1, 0, 0]", "force[1].end: only a line force has an end (this force's kind is 'sphere'); "
+                                'set kind = "line"'),
+    (RADIAL + "end = [1, 0, 0]", "force[1].end: only a line force has an end (this force's kind is 'radial'); "
+                                 'set kind = "line"'),
+    (LINE.replace("end = {1 = [0.3, 0.0, 0.0], 10 = [0.3, 0.2, 0.0]}\n", ""),
+     "force[1].end: missing: a line force needs its second point, end = [x, y, z]"),
+    (LINE.replace("{1 = [0.3, 0.0, 0.0], 10 = [0.3, 0.2, 0.0]}", "[0.3, 0.0]"),
+     "force[1].end: expected a 3-vector [x, y, z], got 2 values"),
+    (LINE.replace("[0.3, 0.2, 0.0]}", "'x'}"), "force[1].end at frame 10: expected a 3-vector [x, y, z], got 'x'"),
+    (FORCE + LINE.replace("direction = [0.0, 0.0, -1.0]\n", ""), "force[2]: missing direction"),
+    (RADIAL.replace("magnitude = -5.0\n", ""), "force[1]: missing magnitude"),
+    ("[material]\nyield_limit = -0.1", "material: yield_limit=-0.1: must be >= 0"),
+    ("[material]\ncreep = 'fast'", "material.creep: expected a number, got 'fast'"),
+    ("[material]\ncreep = {1 = 1.0, 10 = -1.0}", "material at frame 10: creep=-1: must be >= 0"),
+    ("[material]\ncrep = 1.0", "material.crep: unknown key; did you mean 'creep'?"),
+    ("[material]\nyield = 0.1", "material.yield: unknown key; did you mean 'yield_limit'?"),
+    ("creep = 1.0", "creep: unknown key here; it belongs in [material]"),
+    ("[grid]\nkind = 'line'", "grid.kind: unknown key here; it belongs in [[force]]"),
+    (FORCE + LINE + "[grid]\nregion = 'box'", "grid.region: 'box' is the thesis's square around a point; force[2] is "
+                                             'a line force and needs region = "sphere"'),
+])
+def test_kind_end_and_plasticity_errors_name_the_field(scene_dir, text, expected):
+    assert error_of(scene_file(scene_dir, 'mesh = "sheet.obj"\n' + text + "\n")) == expected
+
+
+def test_the_press_line_example_reads():
+    spec = read_scene_file(DATA / "press-line.toml")
+    assert spec.mesh == DATA / "sheet.obj"
+    (press,) = spec.forces
+    assert press.kind == "line" and press.at(1).magnitude == 0
+    assert spec.material.at(1).creep > 0 and spec.material.at(1).yield_limit > 0
+
