@@ -4,7 +4,8 @@
 
     proxygrid run SCENE.toml [--out DIR] [--frames A:B] [--format obj|ply] [--json FILE] [--overwrite]
     proxygrid deform MESH --center X,Y,Z --direction X,Y,Z --magnitude M --force-radius r
-                          --deform-radius R [--frames A:B | --static] --out DIR [material and scene options]
+                          --deform-radius R [--kind sphere|line|radial] [--end X,Y,Z]
+                          [--frames A:B | --static] --out DIR [material and scene options]
     proxygrid demo [--out DIR]
 
 Frames go to ``DIR/<mesh name>.0001.obj`` (the frame number zero-padded to 4 digits), a static
@@ -48,8 +49,9 @@ DEMO_OUT = Path("proxygrid-demo")
 FLAGS = {
     **{name: f"--{name}" for name in ("b", "c", "d", "density", "damping", "su0", "su1", "sv0", "sv1")},
     **{name: f"--{name.replace('_', '-')}" for name in (
-        "center", "direction", "magnitude", "force_radius", "deform_radius", "fps", "dt", "start_frame",
-        "scheme", "resolution", "spacing", "projection", "region", "u_axis")},
+        "center", "direction", "magnitude", "force_radius", "deform_radius", "kind", "end", "yield_limit",
+        "creep", "fps", "dt", "start_frame", "scheme", "resolution", "spacing", "projection", "region",
+        "u_axis")},
 }
 
 
@@ -220,15 +222,21 @@ def build_parser() -> argparse.ArgumentParser:
                     "DIR/<mesh name>.0001.obj, ... Vectors are X,Y,Z (write --center=-1,0,0 or "
                     "--center -1,0,0).")
     deform.add_argument("mesh", type=Path, metavar="MESH", help="the mesh file (.obj or .ply); never written")
-    force = deform.add_argument_group("force (required)")
-    force.add_argument("--center", type=_vector, required=True, metavar="X,Y,Z", help="where the force acts")
-    force.add_argument("--direction", type=_vector, required=True, metavar="X,Y,Z",
-                       help="direction the surface is pushed (normalized)")
+    force = deform.add_argument_group("force (--direction required but for --kind radial, --end for --kind line "
+                                      "only; the rest required)")
+    force.add_argument("--center", type=_vector, required=True, metavar="X,Y,Z",
+                       help="where the force acts (a line force: the segment's first end)")
+    force.add_argument("--direction", type=_vector, metavar="X,Y,Z",
+                       help="direction the surface is pushed (normalized); a radial force needs none")
     force.add_argument("--magnitude", type=_number, required=True, metavar="M",
                        help="pressure on the loaded area; negative pulls")
     force.add_argument("--force-radius", type=_number, required=True, metavar="r", help="radius of the loaded area")
     force.add_argument("--deform-radius", type=_number, required=True, metavar="R",
                        help="radius of the region that moves")
+    force.add_argument("--kind", choices=("sphere", "line", "radial"),
+                       help="sphere (default): around --center; line: along the segment from --center to "
+                            "--end; radial: along the surface's own normal (negative magnitude sucks in)")
+    force.add_argument("--end", type=_vector, metavar="X,Y,Z", help="the segment's second end (--kind line)")
     when = deform.add_mutually_exclusive_group()
     when.add_argument("--frames", type=_frame_range, metavar="A:B", help="write frames A to B (both included)")
     when.add_argument("--static", action="store_true", help="write the static equilibrium (the default)")
@@ -237,7 +245,11 @@ def build_parser() -> argparse.ArgumentParser:
                        ("d", "stiffness along v (> 0; default 1)"), ("density", "mass per unit area (default 1)"),
                        ("damping", "viscous damping (default 0)"), ("su0", "edge slope toward -u (default 0)"),
                        ("su1", "edge slope toward +u (default 0)"), ("sv0", "edge slope toward -v (default 0)"),
-                       ("sv1", "edge slope toward +v (default 0)")):
+                       ("sv1", "edge slope toward +v (default 0)"),
+                       ("yield-limit", "plasticity (--frames): the displacement, a fraction of the deform radius, "
+                                       "below which the body stays elastic (default 0)"),
+                       ("creep", "plasticity (--frames): how fast per second the displacement beyond the yield "
+                                 "becomes permanent (default 0: purely elastic)")):
         material.add_argument(f"--{name}", type=_number, metavar="X", help=text)
     scene = deform.add_argument_group("time and grid")
     scene.add_argument("--fps", type=_number, help="frames per second (default 24)")
@@ -344,7 +356,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_deform(args: argparse.Namespace) -> int:
-    from .model import Force, Material
+    from .model import MATERIAL_FIELDS, Force, Material
 
     if args.out is None:
         raise CommandError("--out: required (the folder the frames go to)")
@@ -353,12 +365,23 @@ def _cmd_deform(args: argparse.Namespace) -> int:
         raise CommandError(f"{mesh}: no such file")
     if mesh.is_dir():
         raise CommandError(f"{mesh}: is a directory, not a mesh file")
-    material_values = {name: getattr(args, name) for name in ("b", "c", "d", "density", "damping",
-                                                               "su0", "su1", "sv0", "sv1")}
+    kind = args.kind or "sphere"
+    if args.direction is None and kind != "radial":
+        raise CommandError(f"--direction: required for a {kind} force (only --kind radial pushes along the "
+                           "surface's normal without one)")
+    if kind == "line" and args.end is None:
+        raise CommandError("--end: required for --kind line (the segment's second end, X,Y,Z)")
+    if kind == "line" and args.region == "box":
+        raise CommandError("--region: box is the thesis's square around a point; a line force needs --region sphere")
+    if kind != "line" and args.end is not None:
+        raise CommandError(f"--end: only a line force has an end (pass --kind line; this force's kind is {kind})")
+    if args.frames is None and args.creep:
+        raise CommandError("--creep: plastic flow takes time; pass --frames A:B (a static deformation is elastic)")
+    material_values = {name: getattr(args, name) for name in MATERIAL_FIELDS}
     try:
         material = Material(**{k: v for k, v in material_values.items() if v is not None})
         force = Force(center=args.center, direction=args.direction, magnitude=args.magnitude,
-                      force_radius=args.force_radius, deform_radius=args.deform_radius)
+                      force_radius=args.force_radius, deform_radius=args.deform_radius, kind=kind, end=args.end)
     except ProxygridError as err:
         raise CommandError(_as_flags(str(err))) from None
     options = {name: getattr(args, name) for name in ("fps", "dt", "start_frame", "scheme", "resolution",

@@ -9,6 +9,7 @@ import subprocess
 import sys
 import textwrap
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -285,3 +286,90 @@ def test_negative_values_after_flags(tmp_path, sheet, capsys):
     moved = load_mesh(out / "sheet.static.obj").vertices - load_mesh(sheet).vertices
     assert moved[:, 2].max() > 0  # a negative magnitude pulls
     assert json.loads((tmp_path / "s.json").read_text())["static"] is True
+
+
+# ---------------------------------------------------------------------------------------------- issue 9
+
+DATA = Path(__file__).resolve().parents[1] / "data"
+SPHERE_FREE = ["--center", "0,0,0", "--magnitude", "50", "--force-radius", "0.3", "--deform-radius", "0.7",
+               "--resolution", "9"]
+
+
+def depth(path, rest):
+    return -(load_mesh(path).vertices - rest)[:, 2].min()
+
+
+def test_a_line_force_and_a_radial_force_write_frames(tmp_path, sheet):
+    rest = load_mesh(sheet).vertices
+    line = proxygrid("deform", sheet, *SPHERE_FREE, "--kind", "line", "--center", "-0.4,0,0", "--end", "0.4,0,0",
+                     "--direction", "0,0,-1", "--force-radius", "0.2", "--frames", "1:3", "--out", tmp_path / "line")
+    assert line.returncode == 0, line.stderr
+    assert sorted(p.name for p in (tmp_path / "line").iterdir()) == [f"sheet.000{k}.obj" for k in (1, 2, 3)]
+    moved = load_mesh(tmp_path / "line" / "sheet.0003.obj").vertices - rest
+    assert moved[:, 2].min() < 0
+    # the capsule around the segment moves, farther along x than a sphere of the same radius would
+    along = np.abs(rest[np.linalg.norm(moved, axis=1) > 0, 0]).max()
+    assert along > 0.7
+    radial = proxygrid("deform", sheet, *SPHERE_FREE, "--kind", "radial", "--magnitude", "-50", "--frames", "1:3",
+                       "--out", tmp_path / "radial")
+    assert radial.returncode == 0, radial.stderr
+    moved = load_mesh(tmp_path / "radial" / "sheet.0003.obj").vertices - rest
+    # on a flat sheet wound toward +z, a negative radial force sucks it in along -z, and only along z
+    assert moved[:, 2].min() < 0 and np.abs(moved[:, :2]).max() < 1e-12
+
+
+def test_a_plastic_deform_leaves_a_deeper_dent_than_an_elastic_one(tmp_path, sheet):
+    rest = load_mesh(sheet).vertices
+    common = ["deform", str(sheet), *FORCE, "--frames", "1:24", "--damping", "20", "--quiet"]
+    assert main([*common, "--out", str(tmp_path / "elastic")]) == 0
+    assert main([*common, "--yield-limit", "0.01", "--creep", "4", "--out", str(tmp_path / "plastic")]) == 0
+    elastic, plastic = (depth(tmp_path / d / "sheet.0024.obj", rest) for d in ("elastic", "plastic"))
+    # under the same held load the elastic sheet has settled; the plastic one has crept in beyond it
+    assert elastic > 0 and plastic > 2 * elastic, (elastic, plastic)
+    assert depth(tmp_path / "plastic" / "sheet.0012.obj", rest) < plastic  # and goes on creeping
+    # below the yield, the same run is the elastic one, bit for bit
+    assert main([*common, "--yield-limit", "0.9", "--creep", "4", "--out", str(tmp_path / "below")]) == 0
+    assert digest(tmp_path / "below" / "sheet.0024.obj") == digest(tmp_path / "elastic" / "sheet.0024.obj")
+
+
+@pytest.mark.parametrize("args, starts", [
+    (["--magnitude", "5"], "--direction: required for a sphere force (only --kind radial"),
+    (["--kind", "line", "--end", "1,0,0"], "--direction: required for a line force"),
+    (["--kind", "line", "--direction", "0,0,-1"], "--end: required for --kind line"),
+    (["--direction", "0,0,-1", "--end", "1,0,0"], "--end: only a line force has an end (pass --kind line"),
+    (["--kind", "radial", "--end", "1,0,0"], "--end: only a line force has an end"),
+    (["--kind", "cone"], "--kind: invalid choice: 'cone'"),
+    (["--kind", "line", "--direction", "0,0,-1", "--end", "1,0"], "--end: expected X,Y,Z (three numbers)"),
+    (["--kind", "radial", "--yield-limit", "-1", "--frames", "1:2"], "--yield-limit=-1: must be >= 0"),
+    (["--kind", "radial", "--creep", "-2", "--frames", "1:2"], "--creep=-2: must be >= 0"),
+    (["--kind", "radial", "--creep", "fast"], "--creep: expected a number, got 'fast'"),
+    (["--kind", "radial", "--creep", "2"], "--creep: plastic flow takes time; pass --frames A:B"),
+    (["--kind", "line", "--direction", "0,0,-1", "--end", "1,0,0", "--region", "box"],
+     "--region: box is the thesis's square around a point; a line force needs --region sphere"),
+])
+def test_bad_kind_end_and_plasticity_flags_exit_2_with_one_line(tmp_path, sheet, args, starts):
+    result = proxygrid("deform", sheet, *SPHERE_FREE, *args, "--out", tmp_path / "out")
+    assert_error_line(result, starts)
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+def test_the_press_line_example_leaves_a_groove(tmp_path):
+    started = time.perf_counter()
+    out = tmp_path / "press"
+    result = proxygrid("run", DATA / "press-line.toml", "--out", out, "--frames", "1:32", "--quiet")
+    assert result.returncode == 0, result.stderr
+    seconds = time.perf_counter() - started
+    rest = load_mesh(DATA / "sheet.obj").vertices
+    pressed = load_mesh(out / "sheet.0020.obj").vertices - rest
+    last = load_mesh(out / "sheet.0032.obj").vertices - rest
+    before = load_mesh(out / "sheet.0031.obj").vertices - rest
+    peak, groove = np.linalg.norm(pressed, axis=1).max(), np.linalg.norm(last, axis=1).max()
+    print(f"press-line: peak {peak:.4f}, groove {groove:.4f} after the release, {seconds:.2f} s")
+    assert groove > 0.2 * peak  # the force is gone and the groove stays
+    assert np.abs(last - before).max() < 1e-3 * peak  # settled
+    assert -last[:, 2].min() > 100 * max(last[:, 2].max(), 0)  # pressed in
+    # along the segment, within the deformation capsule around it
+    moved = np.linalg.norm(last, axis=1) > 0
+    x, y = rest[moved, 0], rest[moved, 1]
+    assert np.all(np.hypot(np.maximum(np.abs(x) - 0.4, 0), y) < 0.35)
+    assert seconds < 10  # about 3 s, most of it writing the frames
