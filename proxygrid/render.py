@@ -10,8 +10,11 @@ What a sequence gets:
   position, focal point and up), so nothing jitters;
 - color by displacement magnitude with one range over the whole sequence and a labelled scalar bar;
 - the force locator as overlays that can be switched off: the deformation sphere and the force sphere
-  (wire or translucent) and an arrow along the force's direction; optionally the proxy grids as
-  solved (their active nodes lifted to the surface, plus their displacement);
+  (wire or translucent) and an arrow along the force's direction; for a line force the two capsules
+  around its segment and the arrow at the segment's midpoint; for a radial force the spheres and a few
+  small arrows along the surface's normal around the center (out for a push, in for a suck);
+  optionally the proxy grids as solved (their active nodes lifted to the surface, plus their
+  displacement);
 - the frame number in a corner;
 - an unchanged frame (same vertices, same overlays) is not rendered again: the previous image is
   copied, and the summary counts it.
@@ -55,6 +58,9 @@ FRAME_WIDTH = 0.78
 FRAME_MARGIN = 0.05
 #: The camera is framed on at most this many of the mesh's vertices (a seeded sample).
 FIT_POINTS = 20000
+#: A radial force's arrows: one at the center and RADIAL_ARROWS on a ring RADIAL_RING force radii
+#: out, each RADIAL_LENGTH deformation radii long.
+RADIAL_ARROWS, RADIAL_RING, RADIAL_LENGTH = 6, 0.7, 0.6
 
 
 @dataclass
@@ -396,6 +402,7 @@ def render_frames(
 
     incidence = prepared(mesh).incidence.astype(float)
     rest_w = mesh.welded_vertices
+    surface = _Surface(rest_w, faces, incidence, prepared(mesh).tree)
 
     def welded(v: np.ndarray) -> np.ndarray:
         out_w = np.empty_like(rest_w)
@@ -418,17 +425,16 @@ def render_frames(
                 fit.append(np.asarray(fr.vertices)[moved])
             for f in scene.forces:
                 st = f.at(fr.number)
-                if st.on and "spheres" in overlays:
-                    fit.append(np.asarray(st.center) + st.deform_radius * np.vstack([np.eye(3), -np.eye(3)]))
-                if st.on and "arrow" in overlays:
-                    reach = _Overlays.ARROW["length"] * st.deform_radius + st.force_radius
-                    fit.append([np.asarray(st.center) - np.sign(st.magnitude) * reach * np.asarray(st.direction)])
+                if st.on:
+                    fit.extend(_overlay_reach(st, overlays, surface))
     colors = clim if clim is not None else (0.0, top if top > 0 else 1.0)
     directions = []
     for f in scene.forces:
         keys = f.key_frames
         on = [k for k in keys if f.at(k).on]
-        directions.append(f.at(on[0] if on else keys[0]).direction)
+        st = f.at(on[0] if on else keys[0])
+        # a radial force is looked at from outside the surface, as a push from outside would be
+        directions.append(-surface.mean_normal(st.center, st.force_radius) if st.kind == "radial" else st.direction)
     cam = _camera(np.concatenate(fit), camera, (width, height), directions=directions)
     text_color = _text_color(options.background)
 
@@ -478,7 +484,7 @@ def render_frames(
         plotter.camera.SetWindowCenter(1.0 - FRAME_WIDTH, 0.0)
 
     summary = RenderSummary()
-    drawn = _Overlays(plotter, overlays, options.sphere_style)
+    drawn = _Overlays(plotter, overlays, options.sphere_style, surface)
     label = _Label(text_color, height) if frame_label else None
     picture: np.ndarray | None = None  # the last picture rendered, without the frame label
     prev: Frame | None = None
@@ -487,8 +493,9 @@ def render_frames(
     try:
         for fr, target in zip(sequence(), targets, strict=True):
             states = [f.at(fr.number) for f in scene.forces]
-            plain = [(tuple(map(float, s.center)), tuple(map(float, s.direction)), float(s.magnitude),
-                      float(s.force_radius), float(s.deform_radius)) for s in states]
+            plain = [(s.kind, tuple(map(float, s.center)), None if s.end is None else tuple(map(float, s.end)),
+                      tuple(map(float, s.direction)), float(s.magnitude), float(s.force_radius),
+                      float(s.deform_radius)) for s in states]
             if (copy_unchanged and prev is not None and prev_path is not None
                     and _same_picture(fr, prev, plain, prev_states, "grid" in overlays)):
                 if label is None:
@@ -504,7 +511,7 @@ def render_frames(
                 if smooth_shading:
                     poly.point_data.active_normals[:] = _normals(v, faces, incidence)
                 poly.Modified()
-                drawn.update(states, fr)
+                drawn.update(states, fr, v)
                 plotter.render()
                 picture = plotter.screenshot(None, return_img=True)
                 image = picture if label is None else label.draw(picture, f"{name}   frame {fr.number}")
@@ -523,6 +530,92 @@ def render_frames(
     return summary
 
 
+class _Surface:
+    """The mesh the overlays sit on: its vertices near a point, its normals in a frame."""
+
+    def __init__(self, rest: np.ndarray, faces: np.ndarray, incidence, tree) -> None:
+        self.rest, self.faces, self.incidence, self.tree = rest, faces, incidence, tree
+
+    def near(self, center: np.ndarray, radius: float) -> np.ndarray:
+        """The rest vertices within ``radius`` of ``center``, or the nearest one if none is."""
+        idx = np.asarray(self.tree.query_ball_point(np.asarray(center, dtype=float), radius), dtype=np.int64)
+        return idx if idx.size else np.atleast_1d(np.asarray(self.tree.query(center)[1], dtype=np.int64))
+
+    def normals(self, vertices: np.ndarray | None = None) -> np.ndarray:
+        return _normals(self.rest if vertices is None else vertices, self.faces, self.incidence)
+
+    def mean_normal(self, center: np.ndarray, radius: float, normals: np.ndarray | None = None) -> np.ndarray:
+        """The outward normal of the surface around ``center`` (the mean of the vertex normals there)."""
+        n = (self.normals() if normals is None else normals)[self.near(center, radius)].sum(axis=0)
+        length = np.linalg.norm(n)
+        return n / length if length > 0 else np.array([0.0, 0.0, 1.0])
+
+
+def _capsule(a: np.ndarray, b: np.ndarray, radius: float, resolution: int) -> pv.PolyData:
+    """The points within ``radius`` of the segment a-b: a capsule (a sphere when a == b)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    axis = b - a
+    length = float(np.linalg.norm(axis))
+    if length <= 1e-12 * radius:
+        return pv.Sphere(radius=radius, center=a, theta_resolution=resolution, phi_resolution=resolution // 2)
+    return pv.Capsule(center=(a + b) / 2, direction=axis / length, radius=radius, cylinder_length=length,
+                      resolution=resolution)
+
+
+def _arrow(s, at: np.ndarray) -> pv.PolyData:
+    """The force's arrow along its direction: a push ends on the force region at ``at``, pointing
+    into it; a pull starts there."""
+    a = _Overlays.ARROW
+    length = a["length"] * s.deform_radius
+    push = s.magnitude > 0
+    direction = np.asarray(s.direction) if push else -np.asarray(s.direction)
+    gap = s.force_radius
+    start = np.asarray(at) - direction * (length + gap if push else -gap)
+    return pv.Arrow(start=start, direction=direction, scale=length, shaft_radius=a["shaft_radius"],
+                    tip_radius=a["tip_radius"], tip_length=a["tip_length"], shaft_resolution=16, tip_resolution=24)
+
+
+def _radial_spots(s, surface: _Surface, vertices: np.ndarray, normals: np.ndarray):
+    """Where a radial force's arrows stand: (starts (k, 3), unit directions (k, 3), length).
+
+    On the surface vertices nearest the center and a ring of RADIAL_ARROWS points RADIAL_RING force
+    radii around it (in the plane across the mean normal); each arrow along its vertex's normal,
+    starting on the surface and pointing out for a positive magnitude, ending on it and pointing in
+    for a negative one (so both stand outside the surface).
+    """
+    center = np.asarray(s.center, dtype=float)
+    n = surface.mean_normal(center, s.force_radius, normals)
+    e1 = np.cross(n, np.eye(3)[int(np.argmin(np.abs(n)))])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(n, e1)
+    angles = 2 * np.pi * np.arange(RADIAL_ARROWS) / RADIAL_ARROWS
+    ring = center + RADIAL_RING * s.force_radius * (np.cos(angles)[:, None] * e1 + np.sin(angles)[:, None] * e2)
+    _, idx = surface.tree.query(np.vstack([center, ring]))
+    idx = np.asarray(list(dict.fromkeys(np.atleast_1d(idx).tolist())), dtype=np.int64)
+    length = RADIAL_LENGTH * s.deform_radius
+    out = normals[idx]
+    if s.magnitude > 0:
+        return vertices[idx], out, length
+    return vertices[idx] + length * out, -out, length
+
+
+def _overlay_reach(s, overlays: Sequence[str], surface: _Surface) -> list[np.ndarray]:
+    """Points the overlays of force state ``s`` reach (for framing the camera)."""
+    reach = []
+    ends = s.segment
+    if "spheres" in overlays:
+        reach += [np.asarray(e) + s.deform_radius * np.vstack([np.eye(3), -np.eye(3)]) for e in ends]
+    if "arrow" in overlays:
+        if s.kind == "radial":
+            n = surface.mean_normal(s.center, s.force_radius)
+            reach.append(np.asarray(s.center)[None, :] + RADIAL_LENGTH * s.deform_radius * n)
+        else:
+            at = (ends[0] + ends[1]) / 2
+            length = _Overlays.ARROW["length"] * s.deform_radius + s.force_radius
+            reach.append(at[None, :] - np.sign(s.magnitude) * length * np.asarray(s.direction))
+    return reach
+
+
 class _Overlays:
     """The overlay actors, made once and updated in place (new actors every frame would cost a
     shader compile each)."""
@@ -531,8 +624,8 @@ class _Overlays:
     #: arrow lengths.
     ARROW = {"length": 1.0, "shaft_radius": 0.03, "tip_radius": 0.1, "tip_length": 0.28}
 
-    def __init__(self, plotter: pv.Plotter, overlays: Sequence[str], style: str) -> None:
-        self.plotter, self.overlays, self.style = plotter, overlays, style
+    def __init__(self, plotter: pv.Plotter, overlays: Sequence[str], style: str, surface: _Surface) -> None:
+        self.plotter, self.overlays, self.style, self.surface = plotter, overlays, style, surface
         self.slots: dict[str, tuple[pv.PolyData, Any]] = {}
 
     def _slot(self, key: str, **kw) -> pv.PolyData:
@@ -545,34 +638,39 @@ class _Overlays:
         actor.SetVisibility(True)
         return poly
 
-    def update(self, states, fr: Frame) -> None:
+    def update(self, states, fr: Frame, vertices: np.ndarray) -> None:
+        """Show the overlays of the force states ``states`` on frame ``fr`` (``vertices``: its welded
+        vertex positions)."""
         for _, actor in self.slots.values():
             actor.SetVisibility(False)
         wire = self.style == "wire"
+        normals = None
         for i, s in enumerate(states):
             if not s.on:
                 continue
+            a, b = s.segment
             if "spheres" in self.overlays:
-                spheres = (("deform", s.deform_radius, "dimgray", 24, 12, 0.45, 0.12),
-                           ("force", s.force_radius, "red", 16, 8, 0.7, 0.3))
-                for label, radius, color, theta, phi, wire_opacity, opacity in spheres:
+                spheres = (("deform", s.deform_radius, "dimgray", 24, 0.45, 0.12),
+                           ("force", s.force_radius, "red", 16, 0.7, 0.3))
+                for label, radius, color, resolution, wire_opacity, opacity in spheres:
                     kw = {"style": "wireframe", "line_width": 1, "opacity": wire_opacity} if wire else \
                         {"opacity": opacity}
-                    poly = self._slot(f"{label}_sphere_{i}", color=color, lighting=not wire, **kw)
-                    poly.copy_from(pv.Sphere(radius=radius, center=s.center, theta_resolution=theta,
-                                             phi_resolution=phi))
+                    shape = "capsule" if s.kind == "line" else "sphere"
+                    poly = self._slot(f"{label}_{shape}_{i}", color=color, lighting=not wire, **kw)
+                    poly.copy_from(_capsule(a, b, radius, resolution))
             if "arrow" in self.overlays:
-                a = self.ARROW
-                length = a["length"] * s.deform_radius
-                push = s.magnitude > 0
-                direction = np.asarray(s.direction) if push else -np.asarray(s.direction)
-                # a push ends on the force sphere, pointing at its center; a pull starts there
-                gap = s.force_radius
-                start = np.asarray(s.center) - direction * (length + gap if push else -gap)
-                poly = self._slot(f"force_arrow_{i}", color="red")
-                poly.copy_from(pv.Arrow(start=start, direction=direction, scale=length, shaft_radius=a["shaft_radius"],
-                                        tip_radius=a["tip_radius"], tip_length=a["tip_length"],
-                                        shaft_resolution=16, tip_resolution=24))
+                if s.kind == "radial":
+                    if normals is None:
+                        normals = self.surface.normals(vertices)
+                    starts, directions, length = _radial_spots(s, self.surface, vertices, normals)
+                    arrows = [pv.Arrow(start=p, direction=d, scale=length, shaft_radius=0.06, tip_radius=0.18,
+                                       tip_length=0.4, shaft_resolution=8, tip_resolution=12)
+                              for p, d in zip(starts, directions, strict=True)]
+                    poly = self._slot(f"radial_arrows_{i}", color="red")
+                    poly.copy_from(pv.merge(arrows) if len(arrows) > 1 else arrows[0])
+                else:
+                    poly = self._slot(f"force_arrow_{i}", color="red")
+                    poly.copy_from(_arrow(s, (a + b) / 2))
         if "grid" in self.overlays:
             grids = fr.stats.get("grids", [])
             disp = fr.stats.get("grid_displacement", [])

@@ -176,6 +176,127 @@ def test_an_existing_image_is_kept_without_overwrite(tmp_path):
     assert (tmp_path / "mesh.0002.png").read_bytes() == b"keep" and not (tmp_path / "mesh.0001.png").exists()
 
 
+# ------------------------------------------------------------------------------- kinds of force
+
+LINE_A, LINE_B = np.array([-0.45, -0.1, 0.0]), np.array([0.45, 0.25, 0.0])
+LINE_R = 0.3
+
+
+def line_scene():
+    line = Force(LINE_A, [0, 0, -1], 60.0, 0.1, LINE_R, kind="line", end=LINE_B)
+    return Scene(sheet(), material=Material(density=1.0, damping=4.0), forces=[line], resolution=17)
+
+
+def segment_px_distance(a_px, b_px, shape):
+    """Pixel distance of every pixel to the projected segment a-b."""
+    rows, cols = np.mgrid[: shape[0], : shape[1]]
+    p = np.stack([cols, rows], axis=-1).astype(float)
+    a, b = np.asarray(a_px), np.asarray(b_px)
+    t = np.clip(((p - a) @ (b - a)) / ((b - a) @ (b - a)), 0, 1)
+    return np.linalg.norm(p - (a + t[..., None] * (b - a)), axis=-1)
+
+
+@pytest.mark.parametrize("style", ["translucent", "wire"])
+def test_a_line_force_is_drawn_as_its_capsules_along_the_segment(tmp_path, style):
+    scene = line_scene()
+    deformed = list(scene.frames(1, 4))[-1]
+    off = image(render.render_frames([deformed], tmp_path / "off", scene=scene, overlays=(), **PLAIN).files[0])
+    on = image(render.render_frames([deformed], tmp_path / "on", scene=scene, overlays=("spheres",),
+                                    sphere_style=style, **PLAIN).files[0])
+    diff = np.abs(on - off).sum(axis=2) > CHANGED
+    a_px, b_px = project(LINE_A), project(LINE_B)
+    r_px = np.hypot(*np.subtract(project(LINE_A + [LINE_R, 0, 0]), a_px))
+    dist = segment_px_distance(a_px, b_px, diff.shape)
+    # the drawing hugs the segment: nothing beyond the deformation capsule (a little slack for perspective)
+    assert diff.sum() > 500
+    assert diff[dist > 1.3 * r_px].sum() <= 0.01 * diff.sum()
+    # and covers it from end to end, the caps beyond both ends included
+    axis = (LINE_B - LINE_A) / np.linalg.norm(LINE_B - LINE_A)
+    spots = [LINE_A + t * (LINE_B - LINE_A) for t in np.linspace(0, 1, 7)]
+    spots += [LINE_A - 0.8 * LINE_R * axis, LINE_B + 0.8 * LINE_R * axis]
+    window = 0.35 * r_px if style == "translucent" else 0.6 * r_px
+    for spot in spots:
+        near = distances_from(project(spot), diff.shape) < window
+        assert diff[near].mean() > (0.5 if style == "translucent" else 0.05), (spot, diff[near].mean())
+
+
+def test_a_line_force_arrow_stands_at_the_segment_midpoint(tmp_path):
+    scene = line_scene()
+    deformed = list(scene.frames(1, 4))[-1]
+    off = image(render.render_frames([deformed], tmp_path / "off", scene=scene, overlays=(), **PLAIN).files[0])
+    on = image(render.render_frames([deformed], tmp_path / "on", scene=scene, overlays=("arrow",),
+                                    **PLAIN).files[0])
+    diff = np.abs(on - off).sum(axis=2) > CHANGED
+    mid = (LINE_A + LINE_B) / 2
+    rows, cols = np.nonzero(diff)
+    top, bottom = project(mid + [0, 0, LINE_R + 0.1]), project(mid + [0, 0, 0.1])
+    assert diff.sum() > 50
+    # every changed pixel is near the vertical through the midpoint, between its ends
+    assert np.all(np.abs(cols - (top[0] + bottom[0]) / 2) < 8)
+    assert rows.min() >= top[1] - 8 and rows.max() <= bottom[1] + 8
+
+
+def test_radial_arrows_stand_on_the_normal_out_for_a_push_in_for_a_suck():
+    import trimesh
+    from proxygrid.prepared import prepared
+
+    ball = trimesh.creation.icosphere(subdivisions=3)
+    s = Scene((np.asarray(ball.vertices), np.asarray(ball.faces)), forces=[])
+    prep = prepared(s.mesh)
+    surface = render._Surface(prep.vertices, prep.faces, prep.incidence.astype(float), prep.tree)
+    normals = surface.normals()
+    top = prep.vertices[np.argmax(prep.vertices[:, 2])]
+    for magnitude in (1.0, -1.0):
+        state = Force(top, None, magnitude, 0.3, 0.6, kind="radial").at(1)
+        starts, directions, length = render._radial_spots(state, surface, prep.vertices, normals)
+        assert len(starts) >= 5 and length > 0
+        radial = starts / np.linalg.norm(starts, axis=1, keepdims=True)
+        # along the surface's normal (the ball's radius), pointing out for a push and in for a suck
+        assert np.all(np.sign(magnitude) * np.einsum("ij,ij->i", directions, radial) > 0.98)
+        # always outside the surface: a push starts on it, a suck ends on it
+        tips = starts + length * directions
+        on_surface = starts if magnitude > 0 else tips
+        assert np.allclose(np.linalg.norm(on_surface, axis=1), 1.0, atol=1e-6)
+        assert np.all(np.linalg.norm(np.vstack([starts, tips]), axis=1) >= 1.0 - 1e-6)
+        # around the center, within the force radius
+        assert np.all(np.linalg.norm(on_surface - top, axis=1) < 0.3)
+
+
+def test_radial_arrows_are_drawn_above_the_center(tmp_path):
+    radial = Force(CENTER, None, -60.0, 0.15, RADIUS, kind="radial")
+    scene = Scene(sheet(), material=Material(density=1.0, damping=4.0), forces=[radial], resolution=17)
+    deformed = list(scene.frames(1, 4))[-1]
+    off = image(render.render_frames([deformed], tmp_path / "off", scene=scene, overlays=(), **PLAIN).files[0])
+    on = image(render.render_frames([deformed], tmp_path / "on", scene=scene, overlays=("arrow",),
+                                    **PLAIN).files[0])
+    diff = np.abs(on - off).sum(axis=2) > CHANGED
+    center = project(CENTER)
+    up = project(CENTER + [0, 0, 0.6 * RADIUS])
+    rows, cols = np.nonzero(diff)
+    assert diff.sum() > 100
+    assert rows.min() < center[1] - 0.5 * (center[1] - up[1])  # they stand up from the surface (+z, out)
+    assert np.hypot(cols.mean() - center[0], rows.mean() - (center[1] + up[1]) / 2) < 0.5 * (center[1] - up[1])
+
+
+@pytest.mark.parametrize("kind", ["line", "radial"])
+def test_overlays_of_a_moving_force_are_updated_in_place(tmp_path, monkeypatch, kind):
+    moving = {1: [-0.4, 0.0, 0.0], 4: [0.2, 0.0, 0.0]}
+    end = {1: [-0.2, 0.2, 0.0], 4: [0.4, 0.2, 0.0]} if kind == "line" else None
+    force = Force(moving, None if kind == "radial" else [0, 0, -1], 60.0, 0.1, 0.3, kind=kind, end=end)
+    scene = Scene(sheet(), material=Material(density=1.0, damping=4.0), forces=[force], resolution=17)
+    added = []
+    original = render.pv.Plotter.add_mesh
+
+    def counting(self, mesh, *args, **kwargs):
+        added.append(kwargs.get("name"))
+        return original(self, mesh, *args, **kwargs)
+
+    monkeypatch.setattr(render.pv.Plotter, "add_mesh", counting)
+    summary = render.render_frames(scene, tmp_path, first=1, last=4, **PLAIN)
+    assert summary.rendered == 4
+    assert len(added) == 4, added  # the mesh; two capsules (or spheres) and the arrow(s), made once
+
+
 # ---------------------------------------------------------------------------------------------- CLI
 
 
