@@ -93,7 +93,8 @@ def pg_static(mesh, center, direction, magnitude, force_radius, radius, resoluti
     w[mesh.weld_index] = verts - mesh.vertices
     g = report.grids[0]
     load = g.load([force.at(1.0)])
-    solve, _ = best_of(lambda: static_solve(load, g.h, STATIC, normal=g.normal, active=g.active), 3, 1.0)
+    edge = g.edge_for((0, 0, 0, 0)) if hasattr(g, "edge_for") else None  # the true edge, where the grid has one
+    solve, _ = best_of(lambda: static_solve(load, g.h, STATIC, normal=g.normal, active=g.active, edge=edge), 3, 1.0)
     return w, {"solve": solve, "region_vertices": int(len(g.moved)), "active_nodes": int(g.active.sum())}
 
 

@@ -227,7 +227,6 @@ def _plot(plt, rows, res_rows, path):
             ax.bar(range(len(x)), vals, bottom=bottom, color=f"C{k}", label=s)
             bottom += vals
         ax.set_xticks(range(len(x)), [str(v) for v in x])
-        ax.set_yscale("log")
         ax.set_xlabel(f"grid resolution ({res_rows[0]['mesh']})")
         ax.set_ylabel("ms per moving frame, by stage")
         ax.legend(fontsize=6)
