@@ -87,6 +87,7 @@ class _Patch:
     stepper: Stepper
     settled: tuple | None = None  # (load bytes, coefficients, slopes) under which it settled
     last_load: bytes | None = None  # the load of the last frame stepped
+    static: Stepper | None = None  # K q = f on this grid, for the settle check (made when first needed)
 
 
 @dataclass(eq=False)
@@ -499,17 +500,13 @@ class Scene:
                         if max(peak_q, moves) <= REST_TOL * max(self._peak, peak_q):
                             st.reset()
                     elif moves <= SETTLE_TOL * peak_q:
-                        qs = static_solve(
-                            load,
-                            proxy.h,
-                            Coefficients(coefficients.b, coefficients.c, coefficients.d, 0.0, 0.0),
-                            slopes,
-                            proxy.normal,
-                            proxy.active,
-                            edge=proxy.edge_for(slopes),
-                        )
+                        old = patch.static
+                        made = 0 if old is None else old.factorizations
+                        static = self._static_stepper(patch, coefficients, slopes)
+                        made = made if static is old else 0
+                        qs = static.step(load, 1)
                         counts["solves"] += 1
-                        counts["factorizations"] += 1
+                        counts["factorizations"] += static.factorizations - made
                         if np.abs(q - qs).max() <= SETTLE_TOL * np.abs(qs).max():
                             st.set_state(qs, None, load)
                             patch.settled = signature
@@ -579,6 +576,30 @@ class Scene:
         v.flags.writeable = False
         d.flags.writeable = False
         return v, d
+
+    def _static_stepper(self, patch: _Patch, coefficients: Coefficients, slopes) -> Stepper:
+        """The patch's static solver K q = f (density and damping 0), factorized once per stiffness
+        and kept, for the check that a held load has settled."""
+        static = Coefficients(coefficients.b, coefficients.c, coefficients.d, 0.0, 0.0)
+        st = patch.static
+        if st is None or tuple(float(x) for x in st.slopes) != tuple(float(x) for x in slopes):
+            proxy = patch.proxy
+            st = Stepper(
+                proxy.shape + (3,),
+                proxy.h,
+                static,
+                self.substep,
+                scheme="euler",
+                slopes=slopes,
+                normal=proxy.normal,
+                active=proxy.active,
+                edge=proxy.edge_for(slopes),
+            )
+            patch.static = st
+        else:
+            st.update(static)
+        st.reset()
+        return st
 
     def _plastic_flow(self, patch: _Patch, group: _Group, mat, load: np.ndarray, interval: float) -> bool:
         """Creep over one frame interval: the part of the elastic displacement beyond the yield
