@@ -420,3 +420,11 @@ def test_the_press_line_example_reads():
     assert press.kind == "line" and press.at(1).magnitude == 0
     assert spec.material.at(1).creep > 0 and spec.material.at(1).yield_limit > 0
 
+
+def test_the_readme_line_and_radial_example_reads(scene_dir):
+    readme = (ROOT / "README.md").read_text()
+    section = readme[readme.index("## Scene files"):readme.index("## Rendering")]
+    example = section.split("```toml")[2].split("```")[0]
+    spec = read_scene_file(scene_file(scene_dir, 'mesh = "sheet.obj"\n' + example))
+    assert [f.kind for f in spec.forces] == ["line", "radial"]
+    np.testing.assert_allclose(spec.forces[0].at(12.5).end, [0.4, 0.15, 0.0])
