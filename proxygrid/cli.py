@@ -549,8 +549,6 @@ class _HeldFrames:
 
 
 def _execute(job: _Job) -> int:
-    from .meshio import save_mesh
-
     name = job.mesh.stem
     numbers: list[int | None] = (
         [None] if job.frames is None else list(range(job.frames[0], job.frames[1] + 1))
@@ -561,7 +559,20 @@ def _execute(job: _Job) -> int:
         if job.frames is None:
             raise CommandError("--movie: a static deformation is one image; pass --frames A:B for a movie")
         _check_movie_tools(job.movie)
+    created = not job.out.exists()
     _prepare_out(job, [*targets, *images, *([job.movie] if job.movie is not None else [])])
+    try:
+        return _execute_in(job, name, targets, images)
+    except BaseException:
+        # a run that fails before writing anything leaves no new, empty folder behind
+        if created and job.out.is_dir() and not any(job.out.iterdir()):
+            job.out.rmdir()
+        raise
+
+
+def _execute_in(job: _Job, name: str, targets: list[Path], images: list[Path]) -> int:
+    from .meshio import save_mesh
+
     if job.render is not None:
         from . import render  # loads pyvista and vtk: only when rendering
 
@@ -760,6 +771,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise CommandError("COMMAND: required: run, deform or demo (see proxygrid --help)")
         return args.handler(args)
     except (CommandError, ProxygridError) as err:
+        print(f"{PROG}: error: {' '.join(str(err).split())}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except ValueError as err:
+        # the solver's and the transfer's own checks (SolverError, TransferError) are bad input too;
+        # any other ValueError is a bug and keeps its traceback
+        if type(err).__module__.split(".")[0] not in ("solver", "transfer"):
+            raise
         print(f"{PROG}: error: {' '.join(str(err).split())}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except OSError as err:

@@ -167,7 +167,7 @@ def test_a_bad_mesh_is_one_line_naming_the_file_and_the_problem(bad_mesh, tmp_pa
     status, line = cli(capsys, "run", scene, "--out", out, "--quiet")
     assert status == 2 and path.name in line and words in line, line
     assert digest(path) == before
-    assert not out.exists() or list(out.iterdir()) == []
+    assert not out.exists()  # a failed run leaves no new folder behind
 
 
 # ----------------------------------------------------------------------------------------------
@@ -435,4 +435,4 @@ def test_bad_input_in_a_real_process_has_no_traceback(tmp_path, case):
     assert len(lines) == 1 and lines[0].startswith(f"proxygrid: error: {target}"), result.stderr
     assert digest(target) == before
     out = tmp_path / "out"
-    assert not out.exists() or list(out.iterdir()) == []  # (the CLI makes the folder before reading)
+    assert not out.exists()  # a run that fails before writing leaves no new folder behind

@@ -227,7 +227,7 @@ def test_a_failing_write_is_an_error_line_and_leaves_no_partial_file(tmp_path, s
     assert main(["deform", str(sheet), *FORCE, "--out", str(out), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert err == f"proxygrid: error: {out / 'sheet.static.obj'}: cannot write: No space left on device\n"
-    assert list(out.iterdir()) == []
+    assert not out.exists()  # nothing was written: no partial file, and no new empty folder
 
 
 def test_an_interrupted_run_exits_130_and_leaves_only_whole_frames(tmp_path):
