@@ -215,6 +215,11 @@ class Scene:
         for i, f in enumerate(self.forces):
             if not isinstance(f, Force):
                 raise SceneError(f"forces[{i}]: expected a proxygrid.Force, got {type(f).__name__}")
+            if region == "box" and f.kind == "line":
+                raise SceneError(
+                    f"forces[{i}]: a line force needs region='sphere' (region='box' is the thesis's square "
+                    "around a point)"
+                )
         self.mesh: Mesh = load_mesh(mesh)
         self._prep = prepared(self.mesh)
         self.substeps = _count_substeps(self.fps, self.dt)

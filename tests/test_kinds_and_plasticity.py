@@ -135,3 +135,9 @@ def test_a_moving_line_force_returns_to_rest():
     peak = max(np.abs(fr.displacement).max() for fr in out)
     assert peak > 0
     assert np.abs(out[-1].displacement).max() <= 1e-6 * peak
+
+
+def test_a_scene_refuses_a_line_force_in_a_box_region_up_front():
+    line = Force([0, 0, 0], [0, 0, 1], 1.0, 0.1, 0.2, kind="line", end=[0.2, 0, 0])
+    with pytest.raises(SceneError, match=r"forces\[0\].*region='sphere'"):
+        Scene(MESH, forces=[line], region="box")
