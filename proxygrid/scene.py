@@ -53,7 +53,30 @@ SKIP_REST = "no load, no slope and at rest"
 SKIP_SETTLED = "held load settled"
 
 
-@dataclass
+class _Arrays:
+    """A frame's (vertices, displacement) in the input's vertex order, made on first use from the
+    rows that differ from the rest mesh, then kept (read-only) and shared by unchanged frames."""
+
+    __slots__ = ("_rest", "_loaded", "_rows", "_made")
+
+    def __init__(self, rest: np.ndarray, loaded: np.ndarray | None = None, rows: np.ndarray | None = None):
+        self._rest, self._loaded, self._rows = rest, loaded, rows
+        self._made: tuple[np.ndarray, np.ndarray] | None = None
+
+    def get(self) -> tuple[np.ndarray, np.ndarray]:
+        if self._made is None:
+            d = np.zeros(self._rest.shape)  # calloc: only the rows written are touched
+            v = self._rest.copy()
+            if self._loaded is not None and self._loaded.size:
+                d[self._loaded] = self._rows
+                v[self._loaded] += self._rows
+            v.flags.writeable = False
+            d.flags.writeable = False
+            self._made = (v, d)
+            self._loaded = self._rows = None
+        return self._made
+
+
 class Frame:
     """One frame of a scene.
 
@@ -62,7 +85,8 @@ class Frame:
     number : int
     vertices : (n, 3) float
         Deformed vertices in the input's vertex order (read-only: frames that did not change share
-        their arrays; copy before editing).
+        their arrays; copy before editing). Made when first read, so a run that only looks at stats
+        pays nothing for the whole mesh.
     displacement : (n, 3) float
         ``vertices`` minus the rest positions (read-only).
     stats : dict
@@ -73,10 +97,34 @@ class Frame:
         as a closed piece wholly inside a sphere, each with why).
     """
 
-    number: int
-    vertices: np.ndarray
-    displacement: np.ndarray
-    stats: dict[str, Any]
+    __slots__ = ("number", "stats", "_arrays")
+
+    def __init__(
+        self,
+        number: int,
+        vertices: np.ndarray | None = None,
+        displacement: np.ndarray | None = None,
+        stats: dict[str, Any] | None = None,
+        *,
+        arrays: _Arrays | None = None,
+    ) -> None:
+        self.number = number
+        self.stats = {} if stats is None else stats
+        if arrays is None:
+            arrays = _Arrays(np.asarray(vertices))
+            arrays._made = (np.asarray(vertices), np.asarray(displacement))
+        self._arrays = arrays
+
+    @property
+    def vertices(self) -> np.ndarray:
+        return self._arrays.get()[0]
+
+    @property
+    def displacement(self) -> np.ndarray:
+        return self._arrays.get()[1]
+
+    def __repr__(self) -> str:
+        return f"Frame({self.number}, skipped={self.stats.get('skipped')!r}, solves={self.stats.get('solves')})"
 
 
 @dataclass(eq=False)
@@ -222,6 +270,10 @@ class Scene:
                 )
         self.mesh: Mesh = load_mesh(mesh)
         self._prep = prepared(self.mesh)
+        self._rest = self.mesh.vertices.copy()
+        self._rest.flags.writeable = False
+        self._weld_order: np.ndarray | None = None
+        self._weld_starts: np.ndarray | None = None
         self.substeps = _count_substeps(self.fps, self.dt)
         self._totals: Counter = Counter()
         self._time_totals = dict.fromkeys(STAGES, 0.0)
@@ -329,11 +381,7 @@ class Scene:
         self._plastic_ids = np.zeros(0, dtype=np.int64)
         self._peak = 0.0
         self._last: Frame | None = None
-        rest = self.mesh.vertices.copy()
-        rest.flags.writeable = False
-        zero = np.zeros_like(rest)
-        zero.flags.writeable = False
-        self._arrays = (rest, zero)  # the last frame's (vertices, displacement), shared while unchanged
+        self._arrays = _Arrays(self._rest)  # the last frame's arrays, shared while unchanged
 
     def _record(self, frame: Frame) -> Frame:
         s = frame.stats
@@ -358,7 +406,7 @@ class Scene:
             "grid_displacement": [],
             "unmoved": [],
         }
-        return Frame(k, *self._arrays, stats)
+        return Frame(k, stats=stats, arrays=self._arrays)
 
     def _proxies(
         self, spheres: list[ForceState], *, wake: bool, timings: dict, report: DeformReport | None = None
@@ -562,25 +610,31 @@ class Scene:
             "grid_displacement": [p.stepper.displacement for g in groups.values() for p in g.patches],
             "unmoved": [note for g in groups.values() for note in g.unmoved],
         }
-        return Frame(k, *self._arrays, stats)
+        return Frame(k, stats=stats, arrays=self._arrays)
 
-    def _output(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(vertices, displacement) in the input's vertex order, read-only, from the welded field."""
-        weld = self.mesh.weld_index
-        mark = np.zeros(len(self._disp), dtype=bool)
-        mark[ids] = True
+    def _output(self, ids: np.ndarray) -> _Arrays:
+        """This frame's arrays, to be made when first read: the loaded vertices that are copies of
+        the welded ones in ``ids`` (and of those the plastic flow moved), and their displacement."""
         if self._plastic is not None:
-            mark[self._plastic_ids] = True
-        loaded = np.flatnonzero(mark[weld])
-        d = np.zeros_like(self.mesh.vertices)
-        d[loaded] = self._disp[weld[loaded]]
+            ids = np.union1d(ids, self._plastic_ids)
+        loaded = self._copies(ids)
+        weld = self.mesh.weld_index[loaded]
+        rows = self._disp[weld]
         if self._plastic is not None:
-            d[loaded] += self._plastic[weld[loaded]]
-        v = self.mesh.vertices.copy()
-        v[loaded] += d[loaded]
-        v.flags.writeable = False
-        d.flags.writeable = False
-        return v, d
+            rows = rows + self._plastic[weld]
+        return _Arrays(self._rest, loaded, rows)
+
+    def _copies(self, ids: np.ndarray) -> np.ndarray:
+        """The loaded vertices that are copies of the welded vertices ``ids`` (sorted input)."""
+        if self._weld_order is None:
+            weld = self.mesh.weld_index
+            self._weld_order = np.argsort(weld, kind="stable")
+            self._weld_starts = np.searchsorted(weld[self._weld_order], np.arange(len(self._disp) + 1))
+        starts = self._weld_starts
+        count = starts[ids + 1] - starts[ids]
+        first = np.repeat(starts[ids], count)
+        offset = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
+        return np.sort(self._weld_order[first + offset])
 
     def _static_stepper(self, patch: _Patch, coefficients: Coefficients, slopes) -> Stepper:
         """The patch's static solver K q = f (density and damping 0), factorized once per stiffness
