@@ -413,9 +413,8 @@ class Scene:
     ) -> list[ProxyGrid]:
         spacing = self.spacing
         if spacing is None and wake and self.region == "sphere":
-            radius = max(s.deform_radius for s in spheres if s.on) if any(s.on for s in spheres) else None
-            radius = max(s.deform_radius for s in spheres) if radius is None else radius
-            spacing = 2.0 * radius / (self.resolution - 3)
+            radii = [s.deform_radius for s in spheres if s.on] or [s.deform_radius for s in spheres]
+            spacing = 2.0 * max(radii) / (self.resolution - 3)
         return proxies_for(
             self._prep,
             spheres,
@@ -433,14 +432,13 @@ class Scene:
         if not self._spheres or self._peak == 0:
             return []
         ids = self._ids
-        moving = np.zeros(len(self._disp), dtype=bool)
-        moving[ids] = np.maximum(
+        moving = np.maximum(
             np.linalg.norm(self._disp[ids], axis=1), np.linalg.norm(self._vel[ids], axis=1) / self.fps
         ) > tol
-        if not moving[ids].any():
+        if not moving.any():
             return []
         # a sphere is kept while some moving vertex lies in it
-        points = self._prep.vertices[ids[moving[ids]]]
+        points = self._prep.vertices[ids[moving]]
         return [s._replace(magnitude=0.0) for s in self._spheres if inside_any(points, [shape_of(s)]).any()]
 
     def _build_group(
