@@ -36,13 +36,16 @@ class StudyResult:
 
 # ------------------------------------------------------------------ timing
 def best_of(fn: Callable[[], Any], repeat: int = 3, budget: float = 2.0) -> tuple[float, Any]:
-    """(least wall time of up to ``repeat`` calls, the last result); stops early past ``budget`` s."""
+    """(least wall time of up to ``repeat`` calls, the result of that fastest call, so timings it
+    carries inside match); stops early past ``budget`` s."""
     best, out, spent = math.inf, None, 0.0
     for _ in range(max(1, repeat)):
         t0 = time.perf_counter()
-        out = fn()
+        result = fn()
         dt = time.perf_counter() - t0
-        best, spent = min(best, dt), spent + dt
+        if dt < best:
+            best, out = dt, result
+        spent += dt
         if spent > budget:
             break
     return best, out

@@ -13,7 +13,7 @@ frames at 24 fps), three components as a Scene solves them, 33 x 33 nodes. Two c
 
 Frames are 1/24 s of n equal substeps (DESIGN.md "Time"). The reference is the exact solution in time
 of the same space-discrete system (modal: K's eigenvectors, each mode a damped oscillator), so what is
-measured is the time error alone: the largest error at the ends of frames 1 to 12, relative to the
+measured is the time error alone: the largest error at the ends of frames 1 to 24, relative to the
 largest displacement. The cost is the wall time per frame of the sparse stepper on this grid and, from
 the time of one substep there, on the pipeline's 65 x 65 grid (the factorization, once per dt, apart).
 """
@@ -179,7 +179,7 @@ def _plot(plt, rows, path):
     for ax in axes:
         for target in TARGETS:
             ax.axhline(target, color="0.5", lw=0.6)
-        ax.set_ylabel("frame error (relative max, 12 frames)")
+        ax.set_ylabel(f"frame error (relative max, {FRAMES} frames)")
         ax.legend(fontsize=7)
     axes[0].set_xlabel("dt, s (frame 1/24 s)")
     axes[1].set_xlabel("wall time per frame at 65 x 65 x 3, ms")
