@@ -451,17 +451,7 @@ class Scene:
         group.unmoved = list(report.skipped)
         for proxy in proxies:
             t0 = time.perf_counter()
-            stepper = Stepper(
-                proxy.shape + (3,),
-                proxy.h,
-                coefficients,
-                self.substep,
-                scheme=self.scheme,
-                slopes=slopes,
-                normal=proxy.normal,
-                active=proxy.active,
-                edge=proxy.edge_for(slopes),
-            )
+            stepper = self._stepper(proxy, coefficients, slopes)
             t1 = time.perf_counter()
             timings["factorization"] += t1 - t0
             counts["factorizations"] += stepper.factorizations
@@ -641,17 +631,7 @@ class Scene:
         st = patch.static
         if st is None or tuple(float(x) for x in st.slopes) != tuple(float(x) for x in slopes):
             proxy = patch.proxy
-            st = Stepper(
-                proxy.shape + (3,),
-                proxy.h,
-                static,
-                self.substep,
-                scheme="euler",
-                slopes=slopes,
-                normal=proxy.normal,
-                active=proxy.active,
-                edge=proxy.edge_for(slopes),
-            )
+            st = self._stepper(proxy, static, slopes, scheme="euler")
             patch.static = st
         else:
             st.update(static)
@@ -682,18 +662,22 @@ class Scene:
         self._plastic_ids = np.union1d(self._plastic_ids, ids)
         return True
 
-    def _restep(self, old: Stepper, proxy: ProxyGrid, coefficients: Coefficients, slopes) -> Stepper:
-        """A stepper with new slopes, carrying the state of the old one."""
-        new = Stepper(
+    def _stepper(self, proxy: ProxyGrid, coefficients: Coefficients, slopes, scheme: str | None = None) -> Stepper:
+        """A stepper on a proxy grid: 3 components, this scene's substep, the grid's true edge."""
+        return Stepper(
             proxy.shape + (3,),
             proxy.h,
             coefficients,
             self.substep,
-            scheme=self.scheme,
+            scheme=self.scheme if scheme is None else scheme,
             slopes=slopes,
             normal=proxy.normal,
             active=proxy.active,
             edge=proxy.edge_for(slopes),
         )
+
+    def _restep(self, old: Stepper, proxy: ProxyGrid, coefficients: Coefficients, slopes) -> Stepper:
+        """A stepper with new slopes, carrying the state of the old one."""
+        new = self._stepper(proxy, coefficients, slopes)
         new.set_state(old.displacement, old.velocity)
         return new

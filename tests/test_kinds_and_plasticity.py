@@ -7,16 +7,10 @@ import trimesh
 import proxygrid as pg
 from proxygrid import Force, Material, Scene, SceneError
 
-
-def sheet(n=41, half=1.0):
-    x, y = np.meshgrid(np.linspace(-half, half, n), np.linspace(-half, half, n), indexing="ij")
-    v = np.column_stack([x.ravel(), y.ravel(), np.zeros(n * n)])
-    idx = np.arange(n * n).reshape(n, n)
-    a, b, c, d = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
-    return v, np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
+from _sheets import sheet
 
 
-MESH = sheet()
+MESH = sheet(41)
 V = MESH[0]
 
 

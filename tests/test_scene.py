@@ -6,14 +6,7 @@ import pytest
 from proxygrid import Force, Material, Scene, SceneError, deform
 from proxygrid.scene import SKIP_REST, SKIP_SETTLED, SKIP_START
 
-
-def sheet(n=31, half=1.0):
-    """A flat square lattice sheet in z = 0, split into triangles."""
-    x, y = np.meshgrid(np.linspace(-half, half, n), np.linspace(-half, half, n), indexing="ij")
-    v = np.column_stack([x.ravel(), y.ravel(), np.zeros(n * n)])
-    idx = np.arange(n * n).reshape(n, n)
-    a, b, c, d = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
-    return v, np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
+from _sheets import sheet
 
 
 MESH = sheet()

@@ -11,21 +11,13 @@ import pytest
 from proxygrid import Force, Material, SceneError, load_mesh, load_scene
 from proxygrid.scenefile import Output, read_scene_file
 
+from _sheets import write_sheet
+
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "data"
 
 
-def write_sheet(path, n=9):
-    """A flat n x n lattice sheet in z = 0 on [-1, 1]^2, as OBJ."""
-    s = np.linspace(-1.0, 1.0, n)
-    x, y = np.meshgrid(s, s, indexing="ij")
-    idx = np.arange(n * n).reshape(n, n) + 1
-    a, b, c, d = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
-    lines = [f"v {p} {q} 0.0" for p, q in zip(x.ravel(), y.ravel(), strict=True)]
-    lines += [f"f {i} {j} {k}" for i, j, k in zip(a, b, c, strict=True)]
-    lines += [f"f {i} {j} {k}" for i, j, k in zip(a, c, d, strict=True)]
-    path.write_text("\n".join(lines) + "\n")
-    return path
+
 
 
 FORCE = """
