@@ -2,35 +2,11 @@
 
 import numpy as np
 import pytest
-from scipy.spatial import Delaunay
 
 from proxygrid import Force, Material, MeshError, ProxygridError, deform
 from proxygrid.deform import DeformReport
 
-
-def lattice(spacing, half, z=0.0):
-    """A flat regular lattice plane in z = 0, vertices on (i * spacing, j * spacing)."""
-    k = int(round(half / spacing))
-    x = np.arange(-k, k + 1) * spacing
-    X, Y = np.meshgrid(x, x, indexing="ij")
-    n = x.size
-    V = np.c_[X.ravel(), Y.ravel(), np.full(n * n, z)]
-    idx = np.arange(n * n).reshape(n, n)
-    a, b, c, d = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
-    return V, np.r_[np.c_[a, b, c], np.c_[a, c, d]]
-
-
-def random_sheet(n_points, half, seed):
-    rng = np.random.default_rng(seed)
-    k = int(np.sqrt(n_points))
-    g = np.linspace(-half, half, k)
-    X, Y = np.meshgrid(g, g, indexing="ij")
-    pts = np.c_[X.ravel(), Y.ravel()]
-    jitter = rng.uniform(-0.35, 0.35, pts.shape) * (g[1] - g[0])
-    border = (np.abs(pts) >= half - 1e-12).any(axis=1)
-    pts[~border] += jitter[~border]
-    tri = Delaunay(pts)
-    return np.c_[pts, np.zeros(len(pts))], tri.simplices.astype(np.int64)
+from benchmarks._common import lattice, random_sheet
 
 
 def direct_lattice_solve(V, spacing, center, radius, force_radius, magnitude, direction, material):
