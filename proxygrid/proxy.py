@@ -20,6 +20,14 @@ from .shapes import Shape, distance_to_segment, sample_spheres
 Projection = Literal["conformal", "planar", "boundary-first"]
 RegionKind = Literal["sphere", "box"]
 
+#: The maps whose scale is set by area (the planar projection keeps lengths in its plane; the
+#: boundary-first map keeps them where the surface leaves the sphere): for a sphere region they are
+#: scaled so that the part of the surface inside the region keeps its area.
+AREA_SCALED = ("conformal", "mean-value")
+#: Barycentric samples per side of a face that crosses the region's edge, to measure how much of it
+#: lies inside.
+INSIDE_SAMPLES = 8
+
 #: Relative tolerance (of h) for a lattice vertex sitting on the box's edge to count as inside.
 BOX_EDGE_TOL = 1e-9
 #: A node whose rest position lies within this relative distance of a sphere's surface counts as on
@@ -157,6 +165,36 @@ def edge_fractions(
     return edge
 
 
+def inside_scale(points: np.ndarray, faces: np.ndarray, uv: np.ndarray, shapes) -> float:
+    """The factor that gives the part of the surface inside the shapes its 3D area in (u,v).
+
+    A conformal map's scale varies over the patch, and the patch's outer ring of faces (those with
+    only some vertices inside) reaches farther out on a coarse mesh than on a fine one; matching the
+    areas of the part inside the region, rather than of the whole patch, keeps the map's scale where
+    the plate is the same whatever the mesh density. Faces with all three vertices inside count
+    whole, faces with none not at all (the shapes are convex, or unions of convex ones), and faces
+    across the edge by the share of barycentric samples inside.
+    """
+    from .shapes import inside_any
+
+    tri = points[faces]
+    a3 = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    q = uv[faces]
+    d1, d2 = q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]
+    a2 = 0.5 * np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
+    corner = inside_any(points, shapes)[faces]
+    frac = corner.all(axis=1).astype(float)
+    cross = np.flatnonzero(corner.any(axis=1) & ~corner.all(axis=1))
+    if cross.size:
+        k = INSIDE_SAMPLES
+        ij = np.array([(i, j) for i in range(k) for j in range(k - i)], dtype=float) + 1.0 / 3.0
+        bary = np.column_stack([ij[:, 0] / k, ij[:, 1] / k, 1.0 - ij.sum(axis=1) / k])
+        samples = np.einsum("sk,fkd->fsd", bary, tri[cross]).reshape(-1, 3)
+        frac[cross] = inside_any(samples, shapes).reshape(len(cross), -1).mean(axis=1)
+    num, den = float((a3 * frac).sum()), float((a2 * frac).sum())
+    return float(np.sqrt(num / den)) if num > 0 and den > 0 else 1.0
+
+
 def line_weight(points: np.ndarray, a: np.ndarray, b: np.ndarray, radius: float) -> np.ndarray:
     """The length of the segment a-b inside the ball of ``radius`` around each point, over 2 radius."""
     d = b - a
@@ -269,8 +307,10 @@ def build_proxy(
     else:
         balls = (centers, radii)
     fl = flatten(points, piece.faces, center=anchor, method=projection, u_axis=u_axis, spheres=balls)
-    flattened = time.perf_counter()
     uv = fl.uv
+    if region == "sphere" and fl.method in AREA_SCALED:
+        uv = uv * inside_scale(points, fl.faces, uv, shapes)
+    flattened = time.perf_counter()
     # each force center's (u,v): that of its nearest piece vertex, shifted by the in-plane offset
     if lines:
         ends = np.concatenate([np.array([sh.a for sh in shapes]), np.array([sh.b for sh in shapes])])

@@ -24,3 +24,15 @@ def test_bunny_and_its_subdivision_agree():
         print(f"{k:2d}   {r:10.4f}   {d:10.4f}")
     assert np.abs(rows[:, 0] - 1).max() < 0.02, rows
     assert rows[:, 1].max() < 0.03, rows
+
+
+def test_the_default_map_keeps_the_peaks_at_resolution_33():
+    """The least-squares conformal map (the default), scaled so the part inside the sphere keeps its
+    area: with the load over the whole region the peaks agree within 2 % at resolution 33. (Its
+    fields are within 3 % at 9 of the 10 positions; at the strongly curved position 8 they differ
+    by about 4 %: README, known limits.)"""
+    rows = np.array(compare(33, 1.0, "conformal"))
+    print("\nresolution 33, force radius R, conformal\n k   peak ratio   field diff / peak")
+    for k, (r, d) in enumerate(rows):
+        print(f"{k:2d}   {r:10.4f}   {d:10.4f}")
+    assert np.abs(rows[:, 0] - 1).max() < 0.02, rows
