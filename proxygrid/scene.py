@@ -44,6 +44,10 @@ STAGES = ("region", "projection", "grid", "factorization", "solve", "transfer")
 #: With no load and no slope, a grid whose displacement and motion over a frame are below this
 #: fraction of the run's peak displacement is put back exactly at rest.
 REST_TOL = 1e-9
+#: An earlier sphere stays in a moving force's region while it holds a vertex displaced (or moving
+#: over a frame) by more than this fraction of the run's peak; a vertex left outside the region
+#: below it is put back at rest (well under the 1e-6 of the peak that "back at rest" asks for).
+WAKE_TOL = 1e-7
 #: A held load has settled when the state is within this fraction of the static solution's peak of
 #: that solution (and moves less than that over a frame); it is then set to the static solution.
 SETTLE_TOL = 1e-6
@@ -427,8 +431,13 @@ class Scene:
             timings=timings,
         )
 
-    def _wake(self, tol: float) -> list[ForceState]:
-        """The previous frame's spheres that still hold a displaced or moving vertex."""
+    def _wake(self, tol: float, current: list[ForceState]) -> list[ForceState]:
+        """The previous frame's spheres still needed to hold every displaced or moving vertex.
+
+        Newest first, a sphere is kept only if it holds such a vertex that neither the forces'
+        spheres of this frame nor the spheres kept before it hold, so the wake of a moving force is
+        as small as the motion it leaves behind (every vertex still moving stays in the region).
+        """
         if not self._spheres or self._peak == 0:
             return []
         ids = self._ids
@@ -437,9 +446,17 @@ class Scene:
         ) > tol
         if not moving.any():
             return []
-        # a sphere is kept while some moving vertex lies in it
         points = self._prep.vertices[ids[moving]]
-        return [s._replace(magnitude=0.0) for s in self._spheres if inside_any(points, [shape_of(s)]).any()]
+        held = inside_any(points, [shape_of(s) for s in current])
+        keep = []
+        for s in self._spheres:  # the previous frame's forces first, then older wake, newest first
+            if held.all():
+                break
+            inside = inside_any(points, [shape_of(s)])
+            if (inside & ~held).any():
+                keep.append(s._replace(magnitude=0.0))
+                held |= inside
+        return keep
 
     def _build_group(
         self, key: tuple, spheres: list[ForceState], coefficients: Coefficients, slopes, timings, counts
@@ -481,11 +498,12 @@ class Scene:
         has_slope = any(slopes)
         interval = 1.0 / self.fps
         n_sub = self.substeps
-        tol = REST_TOL * self._peak
+        tol = WAKE_TOL * self._peak
 
         t0 = time.perf_counter()
         states = [f.at(k) for f in self.forces]
-        spheres = _without_contained([s for s in states if s.on] + self._wake(tol))
+        pushing = [s for s in states if s.on]
+        spheres = _without_contained(pushing + self._wake(tol, pushing))
         timings["region"] += time.perf_counter() - t0
 
         groups: dict[tuple, _Group] = {}
