@@ -33,6 +33,15 @@ class StudyResult:
     skipped: str | None = None
     seconds: float = 0.0
 
+    def add_plot(self, draw: Callable[[Any], Path]) -> None:
+        """Draw with matplotlib's pyplot (``draw(plt)`` returns the file written), or note that
+        matplotlib is missing."""
+        plt = pyplot()
+        if plt is None:
+            self.notes.append("matplotlib not installed: no plot")
+        else:
+            self.files.append(draw(plt))
+
 
 # ------------------------------------------------------------------ timing
 def best_of(fn: Callable[[], Any], repeat: int = 3, budget: float = 2.0) -> tuple[float, Any]:

@@ -34,7 +34,7 @@ import proxygrid as pg
 from proxygrid.prepared import prepared
 from solver import Coefficients, static_solve
 
-from ._common import (StudyResult, best_of, bunny, bunny_flat_site, bunny_force_site, have_bunny, print_table, pyplot,
+from ._common import (StudyResult, best_of, bunny, bunny_flat_site, bunny_force_site, have_bunny, print_table,
                       random_sheet, save_figure, write_csv)
 
 STATIC = Coefficients(1.0, 2.0, 1.0, density=0.0, damping=0.0)
@@ -192,11 +192,7 @@ def run(quick: bool = False, out=None) -> StudyResult:
     if out is not None:
         for name, rows in res.tables.items():
             res.files.append(write_csv(out / f"libigl_{name}.csv", rows))
-        plt = pyplot()
-        if plt is None:
-            res.notes.append("matplotlib not installed: no plot")
-        else:
-            res.files.append(_plot(plt, sheet, out / "libigl.png"))
+        res.add_plot(lambda plt: _plot(plt, sheet, out / "libigl.png"))
     return res
 
 

@@ -26,7 +26,7 @@ import numpy as np
 import proxygrid as pg
 from proxygrid.prepared import prepared
 
-from ._common import (StudyResult, bunny, bunny_force_site, have_bunny, print_table, pyplot, save_figure, sphere,
+from ._common import (StudyResult, bunny, bunny_force_site, have_bunny, print_table, save_figure, sphere,
                       write_csv)
 
 STAGES = ("region", "projection", "grid", "factorization", "solve", "transfer")
@@ -192,11 +192,7 @@ def run(quick: bool = False, out=None) -> StudyResult:
         res.files.append(write_csv(out / "pipeline_mesh_size.csv", rows))
         if res_rows:
             res.files.append(write_csv(out / "pipeline_resolution.csv", res_rows))
-        plt = pyplot()
-        if plt is None:
-            res.notes.append("matplotlib not installed: no plot")
-        else:
-            res.files.append(_plot(plt, rows, res_rows, out / "pipeline.png"))
+        res.add_plot(lambda plt: _plot(plt, rows, res_rows, out / "pipeline.png"))
     return res
 
 

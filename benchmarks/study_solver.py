@@ -24,7 +24,7 @@ import numpy as np
 from solver import Coefficients, Stepper, edge_fractions_circle, static_solve
 
 from . import solver_step
-from ._common import StudyResult, best_of, fitted_order, orders, print_table, pyplot, save_figure, write_csv
+from ._common import StudyResult, best_of, fitted_order, orders, print_table, save_figure, write_csv
 
 #: The clamped square plate's centre deflection, q a^4 / D (series solution, 6 digits).
 SQUARE_COEFFICIENT = 0.00126532
@@ -186,11 +186,7 @@ def run(quick: bool = False, out=None) -> StudyResult:
         res.files.append(write_csv(out / "solver.csv", rows))
         res.files.append(write_csv(out / "solver_orders.csv", order_rows))
         res.files.append(write_csv(out / "solver_step.csv", [step_row]))
-        plt = pyplot()
-        if plt is None:
-            res.notes.append("matplotlib not installed: no plot")
-        else:
-            res.files.append(_plot(plt, rows, out / "solver_pareto.png"))
+        res.add_plot(lambda plt: _plot(plt, rows, out / "solver_pareto.png"))
     return res
 
 

@@ -22,7 +22,7 @@ import numpy as np
 import proxygrid as pg
 from solver import Stepper
 
-from ._common import StudyResult, lattice, print_table, pyplot, save_figure, write_csv
+from ._common import StudyResult, lattice, print_table, save_figure, write_csv
 
 SPACING = 1.0 / 32
 MATERIAL = pg.Material(b=1.0, c=2.0, d=1.0, density=1.0, damping=5.0)
@@ -86,10 +86,7 @@ def run(quick: bool = False, out=None) -> StudyResult:
     res.key.update(ratio={r["n"]: r["ratio"] for r in rows}, difference=max(r["difference"] for r in rows))
     if out is not None:
         res.files.append(write_csv(out / "thesis.csv", rows))
-        plt = pyplot()
-        if plt is None:
-            res.notes.append("matplotlib not installed: no plot")
-        else:
+        def draw(plt):
             fig, ax = plt.subplots(figsize=(4.5, 3.4))
             x = [r["unknowns"] for r in rows]
             ax.loglog(x, [r["thesis_ms"] for r in rows], "-s", color="C3", label="thesis: dense solve per substep")
@@ -101,7 +98,9 @@ def run(quick: bool = False, out=None) -> StudyResult:
             ax.set_xlabel("unknowns (3 components)")
             ax.set_ylabel("ms per frame (10 substeps)")
             ax.legend(fontsize=7)
-            res.files.append(save_figure(fig, out / "thesis.png"))
+            return save_figure(fig, out / "thesis.png")
+
+        res.add_plot(draw)
     return res
 
 

@@ -27,7 +27,7 @@ import numpy as np
 
 from solver import Coefficients, Stepper
 
-from ._common import StudyResult, fitted_order, orders, print_table, pyplot, save_figure, write_csv
+from ._common import StudyResult, fitted_order, orders, print_table, save_figure, write_csv
 
 FPS = 24.0
 FRAMES = 24
@@ -156,11 +156,7 @@ def run(quick: bool = False, out=None) -> StudyResult:
     if out is not None:
         res.files.append(write_csv(out / "timestep.csv", rows))
         res.files.append(write_csv(out / "timestep_cost.csv", cost_rows))
-        plt = pyplot()
-        if plt is None:
-            res.notes.append("matplotlib not installed: no plot")
-        else:
-            res.files.append(_plot(plt, rows, out / "timestep.png"))
+        res.add_plot(lambda plt: _plot(plt, rows, out / "timestep.png"))
     return res
 
 

@@ -20,7 +20,7 @@ import numpy as np
 import proxygrid as pg
 
 from ._common import (StudyResult, bunny, bunny_flat_site, bunny_force_site, fitted_order, have_bunny, orders,
-                      print_table, pyplot, save_figure, sphere, write_csv)
+                      print_table, save_figure, sphere, write_csv)
 
 
 def _field(uv: np.ndarray, R: float) -> np.ndarray:
@@ -117,10 +117,7 @@ def run(quick: bool = False, out=None) -> StudyResult:
         res.files.append(write_csv(out / "transfer.csv", rows))
         if indep:
             res.files.append(write_csv(out / "resolution_independence.csv", indep))
-        plt = pyplot()
-        if plt is None:
-            res.notes.append("matplotlib not installed: no plot")
-        else:
+        def draw(plt):
             fig, ax = plt.subplots(figsize=(5, 3.6))
             for k, (label, _, _) in enumerate(cases):
                 sel = [r for r in rows if r["case"] == label]
@@ -131,7 +128,9 @@ def run(quick: bool = False, out=None) -> StudyResult:
             ax.set_xlabel("proxy-grid resolution (nodes per side)")
             ax.set_ylabel("relative max error")
             ax.legend(fontsize=6)
-            res.files.append(save_figure(fig, out / "transfer.png"))
+            return save_figure(fig, out / "transfer.png")
+
+        res.add_plot(draw)
     return res
 
 
