@@ -522,6 +522,7 @@ class Scene:
         disp[self._ids] = 0.0
         vel[self._ids] = 0.0
         touched = []
+        grid_disp = []
         changed_plastic = False
         for group in groups.values():
             for patch in group.patches:
@@ -547,9 +548,7 @@ class Scene:
                         # acceleration of the new load, so a keyframed load keeps second order
                         st.set_state(st.displacement, st.velocity, load)
                     patch.last_load = signature[0]
-                    if n_sub > 1:
-                        st.step(load, n_sub - 1)
-                    st.step(load, 1)
+                    st.step(load, n_sub)
                     counts["solves"] += n_sub
                     counts["substeps"] = n_sub
                     q, v = st.displacement, st.velocity
@@ -559,13 +558,10 @@ class Scene:
                         if max(peak_q, moves) <= REST_TOL * max(self._peak, peak_q):
                             st.reset()
                     elif moves <= SETTLE_TOL * peak_q:
-                        old = patch.static
-                        made = 0 if old is None else old.factorizations
-                        static = self._static_stepper(patch, coefficients, slopes)
-                        made = made if static is old else 0
+                        static, made = self._static_stepper(patch, coefficients, slopes)
                         qs = static.step(load, 1)
                         counts["solves"] += 1
-                        counts["factorizations"] += static.factorizations - made
+                        counts["factorizations"] += made
                         if np.abs(q - qs).max() <= SETTLE_TOL * np.abs(qs).max():
                             st.set_state(qs, None, load)
                             patch.settled = signature
@@ -575,9 +571,11 @@ class Scene:
                     flowed = self._plastic_flow(patch, group, mat, load, interval)
                     changed_plastic = changed_plastic or flowed
                 t3 = time.perf_counter()
+                q_now = st.displacement
+                grid_disp.append(q_now)
                 if not st.at_rest:
                     ids = proxy.moved
-                    disp[ids] += proxy.W @ st.displacement.reshape(-1, 3)
+                    disp[ids] += proxy.W @ q_now.reshape(-1, 3)
                     vel[ids] += proxy.W @ st.velocity.reshape(-1, 3)
                     touched.append(ids)
                 timings["transfer"] += time.perf_counter() - t3
@@ -613,7 +611,7 @@ class Scene:
             "skipped": skipped,
             "time": timings,
             "grids": [p.proxy for g in groups.values() for p in g.patches],
-            "grid_displacement": [p.stepper.displacement for g in groups.values() for p in g.patches],
+            "grid_displacement": grid_disp,
             "unmoved": [note for g in groups.values() for note in g.unmoved],
         }
         return Frame(k, stats=stats, arrays=self._arrays)
@@ -642,19 +640,20 @@ class Scene:
         offset = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
         return np.sort(self._weld_order[first + offset])
 
-    def _static_stepper(self, patch: _Patch, coefficients: Coefficients, slopes) -> Stepper:
+    def _static_stepper(self, patch: _Patch, coefficients: Coefficients, slopes) -> tuple[Stepper, int]:
         """The patch's static solver K q = f (density and damping 0), factorized once per stiffness
-        and kept, for the check that a held load has settled."""
+        and kept, for the check that a held load has settled; and how many factorizations that took."""
         static = Coefficients(coefficients.b, coefficients.c, coefficients.d, 0.0, 0.0)
         st = patch.static
         if st is None or tuple(float(x) for x in st.slopes) != tuple(float(x) for x in slopes):
-            proxy = patch.proxy
-            st = self._stepper(proxy, static, slopes, scheme="euler")
-            patch.static = st
+            st = patch.static = self._stepper(patch.proxy, static, slopes, scheme="euler")
+            made = st.factorizations
         else:
+            before = st.factorizations
             st.update(static)
+            made = st.factorizations - before
         st.reset()
-        return st
+        return st, made
 
     def _plastic_flow(self, patch: _Patch, group: _Group, mat, load: np.ndarray, interval: float) -> bool:
         """Creep over one frame interval: the part of the elastic displacement beyond the yield
