@@ -148,17 +148,7 @@ def edge_fractions(
             bi, bj = np.clip(p[off] - di, 0, m - 1), np.clip(q[off] - dj, 0, n - 1)
             b[off] = 2 * a[off] - rest[bi, bj]
         d = b - a
-        theta = np.zeros(len(p)) if shapes is None else _capsule_exits(a, d, shapes)
-        for c, rad in zip(centers, radii, strict=True) if shapes is None else ():
-            f = a - c
-            A = np.einsum("ij,ij->i", d, d)
-            B = 2 * np.einsum("ij,ij->i", f, d)
-            C = np.einsum("ij,ij->i", f, f) - rad * rad
-            disc = B * B - 4 * A * C
-            ok = (C < 0) & (A > 0) & (disc >= 0)  # A inside this sphere, B's rest finite
-            t = np.zeros(len(p))
-            t[ok] = (-B[ok] + np.sqrt(disc[ok])) / (2 * A[ok])
-            theta = np.maximum(theta, t)
+        theta = _sphere_exits(a, d, centers, radii) if shapes is None else _capsule_exits(a, d, shapes)
         off = ~np.isfinite(b).all(axis=1)
         theta = np.where(off | ~np.isfinite(theta), 1.0, theta)
         edge[p, q, r] = np.clip(theta, 1e-12, 1.0)
@@ -209,6 +199,23 @@ def line_weight(points: np.ndarray, a: np.ndarray, b: np.ndarray, radius: float)
         half = np.sqrt(np.maximum(radius * radius - y2, 0.0))
     chord = np.clip(t0 + half, 0.0, length) - np.clip(t0 - half, 0.0, length)
     return np.where(np.isfinite(chord), chord, 0.0) / (2.0 * radius)
+
+
+def _sphere_exits(a: np.ndarray, d: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """For chords a + t d starting inside some spheres, the largest among those spheres of the t
+    where the chord leaves it (exact: the larger root of the quadratic), 0 where none holds a."""
+    theta = np.zeros(len(a))
+    A = np.einsum("ij,ij->i", d, d)
+    for c, rad in zip(centers, radii, strict=True):
+        f = a - c
+        B = 2 * np.einsum("ij,ij->i", f, d)
+        C = np.einsum("ij,ij->i", f, f) - rad * rad
+        disc = B * B - 4 * A * C
+        ok = (C < 0) & (A > 0) & (disc >= 0)  # a inside this sphere, the chord's end finite
+        t = np.zeros(len(a))
+        t[ok] = (-B[ok] + np.sqrt(disc[ok])) / (2 * A[ok])
+        theta = np.maximum(theta, t)
+    return theta
 
 
 def _capsule_exits(a: np.ndarray, d: np.ndarray, shapes, iterations: int = 40) -> np.ndarray:
