@@ -373,9 +373,14 @@ def _planar_local(patch: _Patch) -> np.ndarray:
 def _default_pins(patch: _Patch) -> tuple[int, int]:
     """Compact indices of the two extremes along the principal axis of the used vertices."""
     pts = patch.points
-    c = pts - pts.mean(axis=0)
-    _, vecs = np.linalg.eigh(c.T @ c)
-    t = c @ _sign_fix(vecs[:, 2])
+    # the axis of the surface's own area (face centroids weighted by area), not of the vertices,
+    # so that it does not depend on where the mesh is dense
+    cen = pts[patch.faces].mean(axis=1)
+    w = patch.area / patch.area.sum()
+    mean = w @ cen
+    c = cen - mean
+    _, vecs = np.linalg.eigh((c * w[:, None]).T @ c)
+    t = (pts - mean) @ _sign_fix(vecs[:, 2])
 
     def extreme(x: np.ndarray) -> int:
         # Exact ties are broken by position (least x, then y, then z), not by vertex order.

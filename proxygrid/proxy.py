@@ -12,10 +12,11 @@ import scipy.sparse as sp
 
 import transfer
 
-from .flatten import flatten
+from .clip import SplitPatch, split_patch
+from .flatten import _adjacency, _n_pieces, _signed_areas, flatten
 from .model import ForceState
 from .region import Piece, PreparedMesh
-from .shapes import Shape, distance_to_segment, sample_spheres
+from .shapes import Shape, distance_to_segment, inside_any, sample_spheres
 
 Projection = Literal["conformal", "planar", "boundary-first"]
 RegionKind = Literal["sphere", "box"]
@@ -78,6 +79,12 @@ class ProxyGrid:
     piece: Piece
     edge: np.ndarray | None = None
     node_normal: np.ndarray | None = None
+    #: The triangulation the nodes are lifted through, in (u,v): the piece's own faces, or (sphere
+    #: regions) the piece cut at the region's edge, its vertices then followed by the cut points.
+    lift_uv: np.ndarray | None = None
+    lift_faces: np.ndarray | None = None
+    #: (q, p) sparse: a field on the piece's vertices at those of ``lift_uv`` (None: the same).
+    lift_values: sp.csr_matrix | None = None
 
     @property
     def h(self) -> float:
@@ -121,38 +128,130 @@ class ProxyGrid:
 
 
 def edge_fractions(
-    rest: np.ndarray, active: np.ndarray, centers: np.ndarray, radii: np.ndarray, shapes=None
+    rest: np.ndarray,
+    active: np.ndarray,
+    centers: np.ndarray,
+    radii: np.ndarray,
+    lift,
+    shapes=None,
 ) -> np.ndarray:
-    """Where the surface leaves the spheres along each stencil ray from an active node (issue 8).
+    """Where the surface leaves the region along each stencil ray from an active node (issue 8).
 
-    For an active node A and a ray of ``solver.RAYS`` whose first node B is fixed, theta in (0, 1] is
-    the fraction of the way from A's rest position to B's at which the chord leaves the spheres that
-    hold A (the largest exit among them, so the union's edge). Where B lies off the patch, the chord
-    is continued from the node behind A; where that fails too (or the chord never leaves), theta is
-    1: the plain rule, clamped at B. NaN elsewhere (never read).
+    For an active node A and a ray of ``solver.RAYS`` whose first node B is fixed, theta in (0, 1]
+    is the fraction of the step from A to B at which the surface leaves the region. Where B lies on
+    the patch, that is where the chord from A's rest position to B's leaves the spheres (or
+    capsules) that hold A (the largest exit among them, so the union's edge). Where B lies off the
+    patch, the step is followed in (u,v) to where it leaves the surface or the region, whichever
+    comes first (`_surface_exits`): so a hole in the mesh, or its border, inside the sphere clamps
+    where the surface really ends. ``lift`` is (node_uv (M, N, 2), the patch's (u,v), its border
+    edges (`border_edges`),
+    a function from (u,v) points to their rest positions, NaN off the patch, and the number of the
+    piece's own vertices: those numbered after are cut points). Where no exit is
+    found theta is 1: the plain rule, clamped at B. NaN elsewhere (never read).
     """
     from solver import RAYS
+
+    node_uv, *patch = lift
+
+    def region_exit(a0: np.ndarray, d0: np.ndarray) -> np.ndarray:
+        return _sphere_exits(a0, d0, centers, radii) if shapes is None else _capsule_exits(a0, d0, shapes)
 
     m, n = active.shape
     edge = np.full((m, n, len(RAYS)), np.nan)
     ii, jj = np.nonzero(active)
-    for r, (di, dj) in enumerate(RAYS):
-        fixed = ~active[ii + di, jj + dj]
-        p, q = ii[fixed], jj[fixed]
-        a = rest[p, q]
-        b = rest[p + di, q + dj].copy()
-        # B off the patch (its outer ring ends just past the sphere): continue the chord from the
-        # node behind A, so the edge found does not depend on how far the mesh's faces reach
-        off = ~np.isfinite(b).all(axis=1)
-        if off.any():
-            bi, bj = np.clip(p[off] - di, 0, m - 1), np.clip(q[off] - dj, 0, n - 1)
-            b[off] = 2 * a[off] - rest[bi, bj]
-        d = b - a
-        theta = _sphere_exits(a, d, centers, radii) if shapes is None else _capsule_exits(a, d, shapes)
-        off = ~np.isfinite(b).all(axis=1)
-        theta = np.where(off | ~np.isfinite(theta), 1.0, theta)
-        edge[p, q, r] = np.clip(theta, 1e-12, 1.0)
+    rays = np.array(RAYS)
+    # every (active node, ray) whose first node is fixed, all rays at once
+    k, r = np.nonzero(~active[ii[:, None] + rays[:, 0], jj[:, None] + rays[:, 1]])
+    p, q = ii[k], jj[k]
+    pb, qb = p + rays[r, 0], q + rays[r, 1]
+    a, b = rest[p, q], rest[pb, qb]
+    off = ~np.isfinite(b).all(axis=1)
+    theta = np.ones(len(a))
+    on = ~off
+    theta[on] = region_exit(a[on], b[on] - a[on])
+    if off.any():
+        theta[off] = _surface_exits(node_uv[p[off], q[off]], node_uv[pb[off], qb[off]], a[off], patch, region_exit)
+    theta = np.where(np.isfinite(theta), theta, 1.0)
+    edge[p, q, r] = np.clip(theta, 1e-12, 1.0)
     return edge
+
+
+def _surface_exits(a: np.ndarray, b: np.ndarray, a_rest: np.ndarray, lift, region_exit) -> np.ndarray:
+    """Fraction of the (u,v) step from a (on the surface, inside the region) to b (off the patch)
+    where it leaves the surface or the region, whichever comes first.
+
+    The step leaves the patch where it first crosses one of the patch's border edges (exact, in
+    (u,v)); the point just before is lifted to X. If the chord from a's rest position to X leaves
+    the region before X, that exit is the edge. If the border crossed is the region's own edge (a
+    piece cut at it, `proxygrid.clip`: an edge between two cut points, which lie on the sphere while
+    the edge between them is a chord just inside), the edge is where that chord carried on leaves
+    the region (exact on a flat piece, and not dependent on how long the mesh's edges are).
+    Otherwise the surface ends first (a hole or the mesh's own border inside the region) and the
+    crossing is the edge.
+    """
+    uv, border, to_rest, n_real = lift
+    t_patch, cut_edge = _border_crossings(a, b, uv, border, n_real)
+    x = to_rest(a + (t_patch * (1.0 - 1e-9))[:, None] * (b - a))
+    theta = t_patch.copy()
+    ok = np.flatnonzero(np.isfinite(x).all(axis=1))
+    if ok.size:
+        # the chord to X carried on to twice its length: where it leaves, as a fraction of A to X
+        s = 2.0 * region_exit(a_rest[ok], 2.0 * (x[ok] - a_rest[ok]))
+        good = np.isfinite(s) & (s > 0)
+        use = good & ((s < 1) | cut_edge[ok])
+        theta[ok[use]] = np.minimum(s[use] * t_patch[ok[use]], 1.0)
+    return theta
+
+
+def border_edges(faces: np.ndarray, n_points: int) -> np.ndarray:
+    """(e, 2) the edges used by one face only (the triangulation's border), each once."""
+    a = np.concatenate([faces[:, 0], faces[:, 1], faces[:, 2]]).astype(np.int64)
+    b = np.concatenate([faces[:, 1], faces[:, 2], faces[:, 0]]).astype(np.int64)
+    keys = np.sort(np.minimum(a, b) * n_points + np.maximum(a, b))
+    single = np.ones(len(keys), dtype=bool)
+    same = keys[1:] == keys[:-1]
+    single[1:] &= ~same
+    single[:-1] &= ~same
+    k = keys[single]
+    return np.column_stack([k // n_points, k % n_points])
+
+
+def _border_crossings(
+    a: np.ndarray, b: np.ndarray, uv: np.ndarray, border: np.ndarray, n_real: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """For segments a-b in (u,v), the first fraction along each at which it crosses one of the
+    ``border`` edges (1 where none is found), and whether that edge joins two cut points (both
+    vertices numbered from ``n_real`` on). Pairs of segments and edges are gathered by a KD-tree
+    on their midpoints, so the cost follows the border, not the patch."""
+    from scipy.spatial import cKDTree
+
+    out = np.ones(len(a))
+    cut = np.zeros(len(a), dtype=bool)
+    if border.size == 0 or len(a) == 0:
+        return out, cut
+    p, q = uv[border[:, 0]], uv[border[:, 1]]
+    half_seg = 0.5 * np.linalg.norm(b - a, axis=1).max()
+    half_edge = 0.5 * np.linalg.norm(q - p, axis=1).max()
+    pairs = cKDTree((a + b) / 2).sparse_distance_matrix(
+        cKDTree((p + q) / 2), (half_seg + half_edge) * (1 + 1e-9), output_type="ndarray"
+    )
+    i, j = pairs["i"], pairs["j"]
+    if i.size == 0:
+        return out, cut
+    d, f = b[i] - a[i], q[j] - p[j]
+    w = p[j] - a[i]
+    den = d[:, 0] * f[:, 1] - d[:, 1] * f[:, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (w[:, 0] * f[:, 1] - w[:, 1] * f[:, 0]) / den
+        u = (w[:, 0] * d[:, 1] - w[:, 1] * d[:, 0]) / den
+    hit = (den != 0) & (t > 0) & (t <= 1) & (u >= 0) & (u <= 1)
+    i, j, t = i[hit], j[hit], t[hit]
+    order = np.lexsort((t, i))
+    seg, firsts = np.unique(i[order], return_index=True)
+    best = order[firsts]
+    out[seg] = t[best]
+    cut[seg] = (border[j[best]] >= n_real).all(axis=1)
+    return out, cut
 
 
 def inside_scale(points: np.ndarray, faces: np.ndarray, uv: np.ndarray, shapes) -> float:
@@ -165,7 +264,6 @@ def inside_scale(points: np.ndarray, faces: np.ndarray, uv: np.ndarray, shapes) 
     whole, faces with none not at all (the shapes are convex, or unions of convex ones), and faces
     across the edge by the share of barycentric samples inside.
     """
-    from .shapes import inside_any
 
     tri = points[faces]
     a3 = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
@@ -183,6 +281,69 @@ def inside_scale(points: np.ndarray, faces: np.ndarray, uv: np.ndarray, shapes) 
         frac[cross] = inside_any(samples, shapes).reshape(len(cross), -1).mean(axis=1)
     num, den = float((a3 * frac).sum()), float((a2 * frac).sum())
     return float(np.sqrt(num / den)) if num > 0 and den > 0 else 1.0
+
+
+def _inside_part(points: np.ndarray, piece: Piece, shapes) -> SplitPatch | None:
+    """The piece cut at the region's edge (`proxygrid.clip`), or None where that is not possible
+    or not needed: no face crosses the edge, or the part inside is not one piece through edges
+    (two lobes joined only outside the region keep their common flattening)."""
+    # inside by position: a vertex that another piece moves still belongs to this piece's surface
+    inside = inside_any(points, shapes)
+    corner = inside[piece.faces]
+    if corner.all() or not corner.any(axis=1).all():
+        return None
+    split = split_patch(points, piece.faces, inside, shapes)
+    if _n_pieces(_adjacency(split.inside_faces), len(split.inside_faces)) != 1:
+        return None
+    return split
+
+
+def _hold_small_loops(active: np.ndarray, split: SplitPatch, border: np.ndarray, uv: np.ndarray, grid) -> np.ndarray:
+    """Fix the nearest node wherever an inner edge of the region passes between active nodes only.
+
+    A part inside that is not a disk has, besides its outer border, inner loops; those made of
+    cut points are edges of the region too (the tip of a tube poking out of the sphere, whose
+    hole the map may shrink to less than a grid cell). Where the grid triangle around such a cut
+    point has all three corners active, nothing would hold the surface there, and the vertices
+    around it would move while their neighbours outside stay: the corner nearest that cut point
+    is fixed (the plain rule of DESIGN.md at a loop the grid cannot resolve). The outer border is
+    left to the true-edge clamping.
+    """
+    from scipy.sparse.csgraph import connected_components
+
+    n_all = len(split.points)
+    n_real = n_all - len(split.t)
+    g = sp.coo_matrix((np.ones(len(border)), (border[:, 0], border[:, 1])), shape=(n_all, n_all))
+    _, label = connected_components(g, directed=False)
+    loop = label[border[:, 0]]
+    length = np.bincount(loop, weights=np.linalg.norm(split.points[border[:, 1]] - split.points[border[:, 0]], axis=1))
+    if np.unique(loop).size < 2:
+        return active
+    inner = np.unique(border[(loop != np.argmax(length)) & (border >= n_real).all(axis=1)])
+    if inner.size == 0:
+        return active
+    w = transfer.barycentric_matrix(uv[inner], grid).tocsr()
+    w.eliminate_zeros()
+    rows = np.flatnonzero(np.diff(w.indptr))
+    if rows.size == 0:
+        return active
+    flat = active.ravel().copy()
+    starts = w.indptr[rows]
+    row_of = np.repeat(np.arange(rows.size), np.diff(w.indptr)[rows])
+    held = np.minimum.reduceat(flat[w.indices].astype(np.int8), starts).astype(bool)
+    # the corner of largest weight in each row: the last entry of the row sorted by weight
+    order = np.lexsort((w.data, row_of))
+    last = np.r_[starts[1:], w.nnz] - 1
+    flat[w.indices[order[last]][held]] = False
+    return flat.reshape(active.shape)
+
+
+def _area_ratio(points: np.ndarray, faces: np.ndarray, uv: np.ndarray) -> float:
+    """The factor that gives faces their 3D area in (u,v) in all (the part inside: exact)."""
+    tri = points[faces]
+    a3 = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum()
+    a2 = np.abs(_signed_areas(uv, faces)).sum()
+    return float(np.sqrt(a3 / a2)) if a3 > 0 and a2 > 0 else 1.0
 
 
 def line_weight(points: np.ndarray, a: np.ndarray, b: np.ndarray, radius: float) -> np.ndarray:
@@ -313,10 +474,27 @@ def build_proxy(
         balls = (np.concatenate([c for c, _ in parts]), np.concatenate([np.full(len(c), r) for c, r in parts]))
     else:
         balls = (centers, radii)
-    fl = flatten(points, piece.faces, center=anchor, method=projection, u_axis=u_axis, spheres=balls)
-    uv = fl.uv
-    if region == "sphere" and fl.method in AREA_SCALED:
-        uv = uv * inside_scale(points, fl.faces, uv, shapes)
+    split = None
+    if region == "sphere" and projection != "boundary-first":
+        split = _inside_part(points, piece, shapes)
+    if split is None:
+        fl = flatten(points, piece.faces, center=anchor, method=projection, u_axis=u_axis, spheres=balls)
+        uv, lift_uv, lift_faces = fl.uv, fl.uv, fl.faces
+        lift_points, to_lift = points, None
+        if region == "sphere" and fl.method in AREA_SCALED:
+            uv = lift_uv = uv * inside_scale(points, fl.faces, uv, shapes)
+    else:
+        # the part inside flattened on its own, its border on the region's edge whatever the mesh
+        fl = flatten(split.points, split.inside_faces, center=anchor, method=projection, u_axis=u_axis, spheres=balls)
+        flat = fl.uv
+        # nodes lift through the part inside only, so the patch's border is the region's edge;
+        # the piece's vertices outside get (u,v) by carrying their cut edges on (not used to lift)
+        lift_faces = fl.faces
+        if fl.method in AREA_SCALED:
+            flat = flat * _area_ratio(split.points, lift_faces, flat)
+        lift_uv = split.extend(flat, len(points))
+        lift_points, to_lift = split.points, split.values(len(points))
+        uv = lift_uv[: len(points)]
     flattened = time.perf_counter()
     # each force center's (u,v): that of its nearest piece vertex, shifted by the in-plane offset
     if lines:
@@ -339,7 +517,8 @@ def build_proxy(
             reach = radii + np.linalg.norm(uv[nearest], axis=1)
         elif lines:
             reach = radii + offsets
-        inside_uv = uv[piece.inside]
+        # the part inside reaches the region's edge (its cut points), not only its vertices
+        inside_uv = uv[piece.inside] if split is None else lift_uv[np.unique(lift_faces)]
         farthest = float(np.linalg.norm(inside_uv, axis=1).max()) if inside_uv.size else 0.0
         half = max(float(reach.max()), farthest)
         h, n = grid_size(half, resolution, spacing)
@@ -348,19 +527,21 @@ def build_proxy(
 
     # lift every node to the surface through the piece's own triangles
     nodes = grid.node_uv().reshape(-1, 2)
-    loc = transfer.locate_points(nodes, uv, fl.faces)
+    loc = transfer.locate_points(nodes, lift_uv, lift_faces)
     rest = np.full((n * n, 3), np.nan)
-    tri = points[fl.faces[loc.face[loc.inside]]]
+    tri = lift_points[lift_faces[loc.face[loc.inside]]]
     rest[loc.inside] = np.einsum("pk,pkd->pd", loc.bary[loc.inside], tri)
     rest = rest.reshape(n, n, 3)
     # each node's outward normal: the area-weighted vertex normals (in the mesh's own winding)
     # interpolated at the node, so the field is smooth across faces
     pf = piece.faces
     fn = np.cross(points[pf[:, 1]] - points[pf[:, 0]], points[pf[:, 2]] - points[pf[:, 0]])
-    vn = np.zeros_like(points)
-    for k in range(3):
-        np.add.at(vn, pf[:, k], fn)
-    corners = vn[piece.faces[loc.face[loc.inside]]]
+    vn = np.column_stack(
+        [np.bincount(pf.ravel(), weights=np.repeat(fn[:, d], 3), minlength=len(points)) for d in range(3)]
+    )
+    if to_lift is not None:
+        vn = to_lift @ vn
+    corners = vn[lift_faces[loc.face[loc.inside]]]
     nn = np.einsum("pk,pkd->pd", loc.bary[loc.inside], corners)
     node_normal = np.full((n * n, 3), np.nan)
     node_normal[loc.inside] = nn / np.maximum(np.linalg.norm(nn, axis=1, keepdims=True), np.finfo(float).tiny)
@@ -379,8 +560,30 @@ def build_proxy(
         else:
             dist = np.linalg.norm(rest[:, :, None, :] - centers[None, None, :, :], axis=3)
         active = ring & np.any(dist < radii * (1 - SPHERE_EDGE_TOL), axis=2)
+        border = border_edges(lift_faces, len(lift_uv))
+        if split is not None:
+            active = _hold_small_loops(active, split, border, lift_uv, grid)
         moved_local = np.flatnonzero(piece.inside)
-        edge = edge_fractions(rest, active, centers, radii, shapes=shapes if lines else None)
+
+        def to_rest(x: np.ndarray) -> np.ndarray:
+            # the points asked for lie just inside the border: look in the faces that touch it
+            # first (a few percent of the patch), then in all for any not found there
+            on_border = np.zeros(len(lift_uv), dtype=bool)
+            on_border[border] = True
+            near = np.flatnonzero(on_border[lift_faces].any(axis=1))
+            out = np.full((len(x), 3), np.nan)
+            todo = np.arange(len(x))
+            for faces in (lift_faces[near], lift_faces):
+                at = transfer.locate_points(x[todo], lift_uv, faces)
+                got = todo[at.inside]
+                out[got] = np.einsum("pk,pkd->pd", at.bary[at.inside], lift_points[faces[at.face[at.inside]]])
+                todo = todo[~at.inside]
+                if todo.size == 0:
+                    break
+            return out
+
+        lift = (grid.node_uv(), lift_uv, border, to_rest, len(points))
+        edge = edge_fractions(rest, active, centers, radii, lift, shapes if lines else None)
     W = transfer.barycentric_matrix(uv[moved_local], grid)
     if timings is not None:
         timings["projection"] = timings.get("projection", 0.0) + (flattened - start)
@@ -397,4 +600,7 @@ def build_proxy(
         piece=piece,
         edge=edge,
         node_normal=node_normal,
+        lift_uv=lift_uv,
+        lift_faces=lift_faces,
+        lift_values=to_lift,
     )

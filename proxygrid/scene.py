@@ -478,7 +478,9 @@ class Scene:
                 m, n = proxy.shape
                 nodes = proxy.grid.node_uv().reshape(-1, 2)
                 act = proxy.active.ravel()
-                sample, _ = transfer.sample_matrix(nodes[act], proxy.uv, proxy.piece.faces)
+                sample, _ = transfer.sample_matrix(nodes[act], proxy.lift_uv, proxy.lift_faces)
+                if proxy.lift_values is not None:
+                    sample = sample @ proxy.lift_values
                 q = np.zeros((m * n, 3))
                 v = np.zeros((m * n, 3))
                 q[act] = sample @ self._disp[ids]

@@ -16,6 +16,10 @@ from scipy.sparse.csgraph import connected_components
 
 from ._errors import ProxygridError
 
+#: Loops whose mean distance from the center is within this relative margin of the farthest tie
+#: for the outer one (the region's edge); the longest of them is taken.
+OUTER_TIE = 1e-3
+
 
 def _boundary(faces: np.ndarray) -> np.ndarray:
     e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
@@ -55,7 +59,8 @@ def mean_value_embedding(points: np.ndarray, faces: np.ndarray, center: np.ndarr
         Consistently wound triangles.
     center : (3,) float, optional
         The force center: the outer loop is the one farthest from it on average (where the region
-        ends), so a mesh's own open border inside the region becomes a hole. Default: the longest.
+        ends), so a mesh's own open border inside the region becomes a hole; of loops as far (all
+        on the sphere, the region's edge cut exactly), the longest. Default: the longest.
 
     Returns
     -------
@@ -81,7 +86,10 @@ def mean_value_embedding(points: np.ndarray, faces: np.ndarray, center: np.ndarr
         dist = np.linalg.norm(points[edges[:, 0]] - center, axis=1)
         per_loop = np.bincount(loop_of_edge)
         mean = np.bincount(loop_of_edge, weights=dist) / np.maximum(per_loop, 1)
-        outer = int(np.argmax(np.where(per_loop > 0, mean, -np.inf)))
+        mean = np.where(per_loop > 0, mean, -np.inf)
+        # loops that end the region (cut at the sphere, proxygrid.clip) are all as far: the longest
+        far = np.flatnonzero(mean >= mean.max() * (1 - OUTER_TIE))
+        outer = int(far[np.argmax(lengths[far])])
     # close every inner loop by a virtual vertex, so the patch is a disk
     all_faces = [faces]
     all_points = [points]

@@ -9,9 +9,9 @@ from proxygrid import Force, deform, load_mesh
 from proxygrid.deform import DeformReport
 
 MESHES = Path(__file__).resolve().parents[1] / ".." / "shared" / "meshes"
-# The teapot is left out for now: at 1 of 20 positions a region ending on the spout's open rim
-# leaves a step (issue 3 stays open for it); `python -m benchmarks.mesh_checks` shows that case.
-NAMES = ["stanford-bunny", "spot", "suzanne"]
+# All four meshes; the teapot's regions include tubes cut across their open rims (annuli whose
+# inner loops the map may shrink below a grid cell: held by the nearest node, proxygrid.proxy).
+NAMES = ["stanford-bunny", "spot", "suzanne", "teapot"]
 POSITIONS = 20
 #: The staircase edge of DESIGN.md's active-node rule leaves an O(h^2) step where the region ends;
 #: at 33 nodes a fine mesh can see it as a crack at a few positions, at 65 none here.
@@ -83,10 +83,10 @@ def test_locality_cracks_seams_and_flips(mesh):
 
 
 def test_readme_example_number():
-    """The README's Python example pushes spot in by about 0.0024 (mesh units)."""
+    """The README's Python example pushes spot in by about 0.0025 (mesh units)."""
     mesh = load_mesh(MESHES / "spot.obj")
     force = Force(center=[0.0, 0.2, 0.6], direction=[0, 0, -1], magnitude=50.0, force_radius=0.1, deform_radius=0.3)
     from proxygrid import Material
 
     vertices = deform(mesh, [force], Material(b=1.0, c=2.0, d=1.0))
-    assert abs(np.abs(vertices - mesh.vertices).max() / 0.0024203 - 1) < 0.02
+    assert abs(np.abs(vertices - mesh.vertices).max() / 0.0024852 - 1) < 0.02

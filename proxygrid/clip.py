@@ -1,0 +1,172 @@
+"""A piece's patch cut where the surface leaves the region, so its part inside is flattened alone.
+
+The patch (DESIGN.md step 1) is the faces with a vertex inside, so its outer ring of faces reaches
+past the sphere by up to one edge: twice as far on a mesh as on its subdivision. The least-squares
+conformal map has a free boundary, and the shape it gives the part inside depends on how far that
+ring reaches. Cutting every face across the region's edge at the points where its edges leave the
+region gives a patch whose border lies on the region's edge whatever the mesh density; its map is
+then the same on a mesh and on its subdivision up to the triangulation's own error, and nodes
+lifted through it (step 4) lie inside the region exactly where the surface does.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple, Sequence
+
+import numpy as np
+import scipy.sparse as sp
+
+from .shapes import Shape, distance_to_segment, inside_any
+
+#: A cut point is kept at least this fraction of its edge away from the inside corner, so that no
+#: face of the inside part is a sliver of zero area.
+CUT_MIN = 1e-3
+#: Rounds of "leave the shape that holds the point" along an edge, for a union of shapes.
+EXIT_ROUNDS = 4
+#: Bisection steps for a capsule's exit point.
+BISECTIONS = 40
+
+
+class SplitPatch(NamedTuple):
+    """A patch cut at the region's edge.
+
+    Attributes
+    ----------
+    points : (p + c, 3) float
+        The piece's vertices (same numbering), then the c cut points.
+    inside_faces : (fi, 3) int
+        The part inside the region (faces wholly inside, and the inside parts of the cut faces),
+        each in the winding of the face it comes from.
+    edges : (c, 2) int
+        For each cut point, the (inside, outside) vertex of the edge it lies on.
+    t : (c,) float
+        Where on that edge, from the inside vertex (0) to the outside one (1).
+    """
+
+    points: np.ndarray
+    inside_faces: np.ndarray
+    edges: np.ndarray
+    t: np.ndarray
+
+    def values(self, n: int) -> sp.csr_matrix:
+        """(n + c, n) sparse: a field on the n vertices, interpolated along the edges to the cuts."""
+        c = len(self.t)
+        rows = np.concatenate([np.arange(n), n + np.arange(c), n + np.arange(c)])
+        cols = np.concatenate([np.arange(n), self.edges[:, 0], self.edges[:, 1]])
+        vals = np.concatenate([np.ones(n), 1.0 - self.t, self.t])
+        return sp.csr_matrix((vals, (rows, cols)), shape=(n + c, n))
+
+    def extend(self, uv_inside: np.ndarray, n: int) -> np.ndarray:
+        """(n + c, 2): the (u,v) of the inside part (NaN on the vertices outside), with each outside
+        vertex placed by carrying its cut edges on straight past their cuts (the mean over its
+        edges, weighted by t, so that cuts close to the inside corner, whose continuation magnifies
+        errors, count least). Only an indication of where they are: nothing lifts through them."""
+        uv = np.array(uv_inside, dtype=float, copy=True)
+        if not len(self.t):
+            return uv
+        a, o = self.edges[:, 0], self.edges[:, 1]
+        cut = n + np.arange(len(self.t))
+        guess = uv[a] + (uv[cut] - uv[a]) / self.t[:, None]
+        w = self.t
+        num = np.zeros((n, 2))
+        den = np.zeros(n)
+        np.add.at(num, o, w[:, None] * guess)
+        np.add.at(den, o, w)
+        far = den > 0
+        uv[:n][far] = num[far] / den[far, None]
+        return uv
+
+
+def split_patch(points: np.ndarray, faces: np.ndarray, inside: np.ndarray, shapes: Sequence[Shape]) -> SplitPatch:
+    """Cut the faces that cross the region's edge where their edges leave the shapes, and keep
+    the part inside.
+
+    A face with one corner inside keeps the triangle from that corner to its two cut points; a face
+    with two keeps the quadrilateral of its two inside corners and two cut points, as two
+    triangles. Each edge is cut once, at the same point for both of its faces, so the part inside
+    has no gaps. A cut point is kept at least CUT_MIN of its edge from the inside corner.
+
+    Parameters
+    ----------
+    points : (p, 3) float
+    faces : (m, 3) int
+        Every face has a vertex inside (the patch). Each piece keeps its face's winding.
+    inside : (p,) bool
+        Which vertices lie inside the shapes.
+    shapes : list of Shape
+        The region: spheres or capsules (their union).
+    """
+    ins = inside[faces]
+    count = ins.sum(axis=1)
+    whole = faces[count == 3]
+    cross = faces[(count == 1) | (count == 2)]
+    cin = inside[cross]
+    # turn each cut face so that its pattern is (in, out, out) or (in, in, out)
+    one = cin.sum(axis=1) == 1
+    first = np.where(one, np.argmax(cin, axis=1), (np.argmin(cin, axis=1) + 1) % 3)
+    k = np.arange(3)[None, :]
+    tri = np.take_along_axis(cross, (first[:, None] + k) % 3, axis=1)
+    # the edges that cross, each once, from its inside vertex to its outside one
+    e_one = np.concatenate([tri[one][:, [0, 1]], tri[one][:, [0, 2]]])
+    e_two = np.concatenate([tri[~one][:, [1, 2]], tri[~one][:, [0, 2]]])
+    edges, inverse = np.unique(np.concatenate([e_one, e_two]), axis=0, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    t = np.clip(exit_fractions(points[edges[:, 0]], points[edges[:, 1]], shapes), CUT_MIN, 1.0)
+    n = len(points)
+    cut_id = n + inverse
+    n1, n2 = int(one.sum()), int((~one).sum())
+    c01, c02 = cut_id[:n1], cut_id[n1 : 2 * n1]
+    c12, c02b = cut_id[2 * n1 : 2 * n1 + n2], cut_id[2 * n1 + n2 :]
+    t1, t2 = tri[one], tri[~one]
+    inside_faces = np.vstack(
+        [
+            whole,
+            np.column_stack([t1[:, 0], c01, c02]),
+            np.column_stack([t2[:, 0], t2[:, 1], c12]),
+            np.column_stack([t2[:, 0], c12, c02b]),
+        ]
+    )
+    cuts = points[edges[:, 0]] + t[:, None] * (points[edges[:, 1]] - points[edges[:, 0]])
+    return SplitPatch(np.vstack([points, cuts]), inside_faces, edges, t)
+
+
+def exit_fractions(a: np.ndarray, b: np.ndarray, shapes: Sequence[Shape]) -> np.ndarray:
+    """For edges from a (inside the union of the shapes) to b (outside), the fraction of the way
+    at which the edge leaves the union: the exit from the shape that holds the point longest,
+    repeated from there while the point is still inside another shape."""
+    d = b - a
+    t = np.zeros(len(a))
+    for _ in range(EXIT_ROUNDS):
+        p = a + t[:, None] * d
+        still = inside_any(p, shapes) if _ else np.ones(len(a), dtype=bool)
+        if not still.any():
+            break
+        step = np.zeros(still.sum())
+        for sh in shapes:
+            step = np.maximum(step, _exit(p[still], b[still], sh))
+        t[still] = t[still] + step * (1.0 - t[still])
+    return t
+
+
+def _exit(p: np.ndarray, b: np.ndarray, sh: Shape) -> np.ndarray:
+    """Fraction of the way from p to b where the segment leaves one shape (0 where p is outside)."""
+    d = b - p
+    if sh.is_sphere:
+        f = p - sh.a
+        A = np.einsum("ij,ij->i", d, d)
+        B = 2 * np.einsum("ij,ij->i", f, d)
+        C = np.einsum("ij,ij->i", f, f) - sh.radius**2
+        disc = np.maximum(B * B - 4 * A * C, 0.0)
+        ok = (C < 0) & (A > 0)
+        out = np.zeros(len(p))
+        out[ok] = np.minimum((-B[ok] + np.sqrt(disc[ok])) / (2 * A[ok]), 1.0)
+        return out
+    inside = distance_to_segment(p, sh.a, sh.b) < sh.radius
+    lo, hi = np.zeros(len(p)), np.ones(len(p))
+    for _ in range(BISECTIONS):
+        mid = (lo + hi) / 2
+        out = distance_to_segment(p + mid[:, None] * d, sh.a, sh.b) >= sh.radius
+        hi = np.where(out, mid, hi)
+        lo = np.where(out, lo, mid)
+    return np.where(inside, (lo + hi) / 2, 0.0)
+
