@@ -1,6 +1,6 @@
 """The bunny against its one-step midpoint subdivision (the same surface): peaks and fields per force.
 
-    PYTHONPATH=. python benchmarks/resolution_independence.py [resolution] [force_radius_ratio]
+    python -m benchmarks.resolution_independence [resolution] [force_radius_ratio] [projection]
 
 For 10 seeded force positions, prints the peak ratio (coarse / fine) and the largest difference of the
 displacement fields at the original vertices, relative to the fine peak.

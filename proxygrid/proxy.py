@@ -144,10 +144,9 @@ def edge_fractions(
     patch, the step is followed in (u,v) to where it leaves the surface or the region, whichever
     comes first (`_surface_exits`): so a hole in the mesh, or its border, inside the sphere clamps
     where the surface really ends. ``lift`` is (node_uv (M, N, 2), the patch's (u,v), its border
-    edges (`border_edges`),
-    a function from (u,v) points to their rest positions, NaN off the patch, and the number of the
-    piece's own vertices: those numbered after are cut points). Where no exit is
-    found theta is 1: the plain rule, clamped at B. NaN elsewhere (never read).
+    edges (`border_edges`), a function from (u,v) points to their rest positions (NaN off the
+    patch), and the number of the piece's own vertices: those numbered after are cut points).
+    Where no exit is found theta is 1: the plain rule, clamped at B. NaN elsewhere (never read).
     """
     from solver import RAYS
 
