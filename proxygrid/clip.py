@@ -109,10 +109,12 @@ def split_patch(points: np.ndarray, faces: np.ndarray, inside: np.ndarray, shape
     # the edges that cross, each once, from its inside vertex to its outside one
     e_one = np.concatenate([tri[one][:, [0, 1]], tri[one][:, [0, 2]]])
     e_two = np.concatenate([tri[~one][:, [1, 2]], tri[~one][:, [0, 2]]])
-    edges, inverse = np.unique(np.concatenate([e_one, e_two]), axis=0, return_inverse=True)
-    inverse = inverse.reshape(-1)
-    t = np.clip(exit_fractions(points[edges[:, 0]], points[edges[:, 1]], shapes), CUT_MIN, 1.0)
+    both = np.concatenate([e_one, e_two]).astype(np.int64)
     n = len(points)
+    keys, inverse = np.unique(both[:, 0] * n + both[:, 1], return_inverse=True)
+    inverse = inverse.reshape(-1)
+    edges = np.column_stack([keys // n, keys % n])
+    t = np.clip(exit_fractions(points[edges[:, 0]], points[edges[:, 1]], shapes), CUT_MIN, 1.0)
     cut_id = n + inverse
     n1, n2 = int(one.sum()), int((~one).sum())
     c01, c02 = cut_id[:n1], cut_id[n1 : 2 * n1]
