@@ -5,8 +5,9 @@ must agree within 2 % and the fields within 3 % of the peak at the original vert
 at resolution 33 with the default projection. The least-squares conformal map is computed on the
 part of each piece inside the sphere, cut exactly at the sphere (proxygrid.clip), so its free
 border is the same curve on both meshes; a hole of the mesh inside the sphere (the bunny's base)
-clamps where the surface ends. Measured (-s): force radius R 0.64 % / 1.6 %, R/2 0.5 % / 1.2 %,
-R/3 0.8 % / 3.0 % at worst over the 10 positions. The boundary-first projection, mesh-independent
+clamps where the surface ends. Measured (-s), peaks / fields at worst over the 10 positions: force
+radius R 0.73 % / 1.6 %, R/2 0.53 % / 1.1 %, R/3 0.81 % / 1.4 %; boundary-first at 129 nodes
+1.05 % / 1.4 %. The boundary-first projection, mesh-independent
 by construction, is checked at 129 nodes.
 """
 
