@@ -57,10 +57,11 @@ class SplitPatch(NamedTuple):
         return sp.csr_matrix((vals, (rows, cols)), shape=(n + c, n))
 
     def extend(self, uv_inside: np.ndarray, n: int) -> np.ndarray:
-        """(n + c, 2): the (u,v) of the inside part (NaN on the vertices outside), with each outside
-        vertex placed by carrying its cut edges on straight past their cuts (the mean over its
-        edges, weighted by t, so that cuts close to the inside corner, whose continuation magnifies
-        errors, count least). Only an indication of where they are: nothing lifts through them."""
+        """(n + c, 2): ``uv_inside``, the map of the part inside (NaN on the n vertices outside it),
+        with each outside vertex placed by carrying its cut edges on straight past their cuts (the
+        mean over its edges, weighted by t, so that cuts close to the inside corner, whose
+        continuation magnifies errors, count least). Only an indication of where they are: nothing
+        lifts through them."""
         uv = np.array(uv_inside, dtype=float, copy=True)
         if not len(self.t):
             return uv
