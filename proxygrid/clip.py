@@ -16,15 +16,13 @@ from typing import NamedTuple, Sequence
 import numpy as np
 import scipy.sparse as sp
 
-from .shapes import Shape, distance_to_segment, inside_any
+from .shapes import Shape, chord_exits, inside_any
 
 #: A cut point is kept at least this fraction of its edge away from the inside corner, so that no
 #: face of the inside part is a sliver of zero area.
 CUT_MIN = 1e-3
 #: Rounds of "leave the shape that holds the point" along an edge, for a union of shapes.
 EXIT_ROUNDS = 4
-#: Bisection steps for a capsule's exit point.
-BISECTIONS = 40
 
 
 class SplitPatch(NamedTuple):
@@ -137,39 +135,12 @@ def exit_fractions(a: np.ndarray, b: np.ndarray, shapes: Sequence[Shape]) -> np.
     """For edges from a (inside the union of the shapes) to b (outside), the fraction of the way
     at which the edge leaves the union: the exit from the shape that holds the point longest,
     repeated from there while the point is still inside another shape."""
-    d = b - a
     t = np.zeros(len(a))
-    for _ in range(EXIT_ROUNDS):
-        p = a + t[:, None] * d
-        still = inside_any(p, shapes) if _ else np.ones(len(a), dtype=bool)
+    for k in range(EXIT_ROUNDS):
+        p = a + t[:, None] * (b - a)
+        still = inside_any(p, shapes) if k else np.ones(len(a), dtype=bool)
         if not still.any():
             break
-        step = np.zeros(still.sum())
-        for sh in shapes:
-            step = np.maximum(step, _exit(p[still], b[still], sh))
+        step = np.minimum(chord_exits(p[still], b[still] - p[still], shapes), 1.0)
         t[still] = t[still] + step * (1.0 - t[still])
     return t
-
-
-def _exit(p: np.ndarray, b: np.ndarray, sh: Shape) -> np.ndarray:
-    """Fraction of the way from p to b where the segment leaves one shape (0 where p is outside)."""
-    d = b - p
-    if sh.is_sphere:
-        f = p - sh.a
-        A = np.einsum("ij,ij->i", d, d)
-        B = 2 * np.einsum("ij,ij->i", f, d)
-        C = np.einsum("ij,ij->i", f, f) - sh.radius**2
-        disc = np.maximum(B * B - 4 * A * C, 0.0)
-        ok = (C < 0) & (A > 0)
-        out = np.zeros(len(p))
-        out[ok] = np.minimum((-B[ok] + np.sqrt(disc[ok])) / (2 * A[ok]), 1.0)
-        return out
-    inside = distance_to_segment(p, sh.a, sh.b) < sh.radius
-    lo, hi = np.zeros(len(p)), np.ones(len(p))
-    for _ in range(BISECTIONS):
-        mid = (lo + hi) / 2
-        out = distance_to_segment(p + mid[:, None] * d, sh.a, sh.b) >= sh.radius
-        hi = np.where(out, mid, hi)
-        lo = np.where(out, lo, mid)
-    return np.where(inside, (lo + hi) / 2, 0.0)
-

@@ -13,10 +13,11 @@ import scipy.sparse as sp
 import transfer
 
 from .clip import SplitPatch, split_patch
-from .flatten import _adjacency, _n_pieces, _signed_areas, flatten
+from .flatten import _adjacency, _n_pieces, flatten
 from .model import ForceState
 from .region import Piece, PreparedMesh
-from .shapes import Shape, distance_to_segment, inside_any, sample_spheres
+from .shapes import Shape, chord_exits, distance_to_segment, inside_any, sample_spheres
+from .tutte import border_loops
 
 Projection = Literal["conformal", "planar", "boundary-first"]
 RegionKind = Literal["sphere", "box"]
@@ -127,20 +128,13 @@ class ProxyGrid:
         return f
 
 
-def edge_fractions(
-    rest: np.ndarray,
-    active: np.ndarray,
-    centers: np.ndarray,
-    radii: np.ndarray,
-    lift,
-    shapes=None,
-) -> np.ndarray:
+def edge_fractions(rest: np.ndarray, active: np.ndarray, lift, shapes) -> np.ndarray:
     """Where the surface leaves the region along each stencil ray from an active node (issue 8).
 
     For an active node A and a ray of ``solver.RAYS`` whose first node B is fixed, theta in (0, 1]
     is the fraction of the step from A to B at which the surface leaves the region. Where B lies on
-    the patch, that is where the chord from A's rest position to B's leaves the spheres (or
-    capsules) that hold A (the largest exit among them, so the union's edge). Where B lies off the
+    the patch, that is where the chord from A's rest position to B's leaves the shapes (spheres or
+    capsules) that hold A (`shapes.chord_exits`: the largest exit among them, so the union's edge). Where B lies off the
     patch, the step is followed in (u,v) to where it leaves the surface or the region, whichever
     comes first (`_surface_exits`): so a hole in the mesh, or its border, inside the sphere clamps
     where the surface really ends. ``lift`` is (node_uv (M, N, 2), the patch's (u,v), its border
@@ -153,7 +147,7 @@ def edge_fractions(
     node_uv, *patch = lift
 
     def region_exit(a0: np.ndarray, d0: np.ndarray) -> np.ndarray:
-        return _sphere_exits(a0, d0, centers, radii) if shapes is None else _capsule_exits(a0, d0, shapes)
+        return chord_exits(a0, d0, shapes)
 
     m, n = active.shape
     edge = np.full((m, n, len(RAYS)), np.nan)
@@ -253,8 +247,11 @@ def _border_crossings(
     return out, cut
 
 
-def inside_scale(points: np.ndarray, faces: np.ndarray, uv: np.ndarray, shapes) -> float:
+def inside_scale(points: np.ndarray, faces: np.ndarray, uv: np.ndarray, shapes=None) -> float:
     """The factor that gives the part of the surface inside the shapes its 3D area in (u,v).
+
+    Without shapes, every face counts whole: the faces are the part inside already (a piece cut
+    at the region's edge, `proxygrid.clip`), and the factor is exact.
 
     A conformal map's scale varies over the patch, and the patch's outer ring of faces (those with
     only some vertices inside) reaches farther out on a coarse mesh than on a fine one; matching the
@@ -269,6 +266,9 @@ def inside_scale(points: np.ndarray, faces: np.ndarray, uv: np.ndarray, shapes) 
     q = uv[faces]
     d1, d2 = q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]
     a2 = 0.5 * np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
+    if shapes is None:
+        num, den = float(a3.sum()), float(a2.sum())
+        return float(np.sqrt(num / den)) if num > 0 and den > 0 else 1.0
     corner = inside_any(points, shapes)[faces]
     frac = corner.all(axis=1).astype(float)
     cross = np.flatnonzero(corner.any(axis=1) & ~corner.all(axis=1))
@@ -280,6 +280,15 @@ def inside_scale(points: np.ndarray, faces: np.ndarray, uv: np.ndarray, shapes) 
         frac[cross] = inside_any(samples, shapes).reshape(len(cross), -1).mean(axis=1)
     num, den = float((a3 * frac).sum()), float((a2 * frac).sum())
     return float(np.sqrt(num / den)) if num > 0 and den > 0 else 1.0
+
+
+def _surface_at(x: np.ndarray, uv: np.ndarray, faces: np.ndarray, points: np.ndarray):
+    """(Location, (len(x), 3) rest positions): (u,v) points lifted to the surface through the
+    faces, by barycentric interpolation (NaN where no face holds a point)."""
+    loc = transfer.locate_points(x, uv, faces)
+    rest = np.full((len(x), 3), np.nan)
+    rest[loc.inside] = np.einsum("pk,pkd->pd", loc.bary[loc.inside], points[faces[loc.face[loc.inside]]])
+    return loc, rest
 
 
 def _inside_part(points: np.ndarray, piece: Piece, shapes) -> SplitPatch | None:
@@ -308,14 +317,8 @@ def _hold_small_loops(active: np.ndarray, split: SplitPatch, border: np.ndarray,
     is fixed (the plain rule of DESIGN.md at a loop the grid cannot resolve). The outer border is
     left to the true-edge clamping.
     """
-    from scipy.sparse.csgraph import connected_components
-
-    n_all = len(split.points)
-    n_real = n_all - len(split.t)
-    g = sp.coo_matrix((np.ones(len(border)), (border[:, 0], border[:, 1])), shape=(n_all, n_all))
-    _, label = connected_components(g, directed=False)
-    loop = label[border[:, 0]]
-    length = np.bincount(loop, weights=np.linalg.norm(split.points[border[:, 1]] - split.points[border[:, 0]], axis=1))
+    n_real = len(split.points) - len(split.t)
+    loop, length = border_loops(split.points, border)
     if np.unique(loop).size < 2:
         return active
     inner = np.unique(border[(loop != np.argmax(length)) & (border >= n_real).all(axis=1)])
@@ -337,14 +340,6 @@ def _hold_small_loops(active: np.ndarray, split: SplitPatch, border: np.ndarray,
     return flat.reshape(active.shape)
 
 
-def _area_ratio(points: np.ndarray, faces: np.ndarray, uv: np.ndarray) -> float:
-    """The factor that gives faces their 3D area in (u,v) in all (the part inside: exact)."""
-    tri = points[faces]
-    a3 = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum()
-    a2 = np.abs(_signed_areas(uv, faces)).sum()
-    return float(np.sqrt(a3 / a2)) if a3 > 0 and a2 > 0 else 1.0
-
-
 def line_weight(points: np.ndarray, a: np.ndarray, b: np.ndarray, radius: float) -> np.ndarray:
     """The length of the segment a-b inside the ball of ``radius`` around each point, over 2 radius."""
     d = b - a
@@ -359,44 +354,6 @@ def line_weight(points: np.ndarray, a: np.ndarray, b: np.ndarray, radius: float)
         half = np.sqrt(np.maximum(radius * radius - y2, 0.0))
     chord = np.clip(t0 + half, 0.0, length) - np.clip(t0 - half, 0.0, length)
     return np.where(np.isfinite(chord), chord, 0.0) / (2.0 * radius)
-
-
-def _sphere_exits(a: np.ndarray, d: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
-    """For chords a + t d starting inside some spheres, the largest among those spheres of the t
-    where the chord leaves it (exact: the larger root of the quadratic), 0 where none holds a."""
-    theta = np.zeros(len(a))
-    A = np.einsum("ij,ij->i", d, d)
-    for c, rad in zip(centers, radii, strict=True):
-        f = a - c
-        B = 2 * np.einsum("ij,ij->i", f, d)
-        C = np.einsum("ij,ij->i", f, f) - rad * rad
-        disc = B * B - 4 * A * C
-        ok = (C < 0) & (A > 0) & (disc >= 0)  # a inside this sphere, the chord's end finite
-        t = np.zeros(len(a))
-        t[ok] = (-B[ok] + np.sqrt(disc[ok])) / (2 * A[ok])
-        theta = np.maximum(theta, t)
-    return theta
-
-
-def _capsule_exits(a: np.ndarray, d: np.ndarray, shapes, iterations: int = 40) -> np.ndarray:
-    """For chords a + t d (t in [0, 1]) starting inside some capsules, the largest among those
-    capsules of the first t where the chord leaves it (1 if it does not), by bisection."""
-    best = np.zeros(len(a))
-    for sh in shapes:
-        inside = distance_to_segment(a, sh.a, sh.b) < sh.radius
-        if not inside.any():
-            continue
-        a_in, d_in = a[inside], d[inside]
-        lo, hi = np.zeros(len(a_in)), np.ones(len(a_in))
-        out_at_end = distance_to_segment(a_in + d_in, sh.a, sh.b) >= sh.radius
-        for _ in range(iterations):
-            mid = (lo + hi) / 2
-            out = distance_to_segment(a_in + mid[:, None] * d_in, sh.a, sh.b) >= sh.radius
-            hi = np.where(out, mid, hi)
-            lo = np.where(out, lo, mid)
-        t = np.where(out_at_end, (lo + hi) / 2, 1.0)
-        best[inside] = np.maximum(best[inside], t)
-    return best
 
 
 def grid_size(half_width: float, resolution: int | None, spacing: float | None) -> tuple[float, int]:
@@ -490,7 +447,7 @@ def build_proxy(
         # the piece's vertices outside get (u,v) by carrying their cut edges on (not used to lift)
         lift_faces = fl.faces
         if fl.method in AREA_SCALED:
-            flat = flat * _area_ratio(split.points, lift_faces, flat)
+            flat = flat * inside_scale(split.points, lift_faces, flat)
         lift_uv = split.extend(flat, len(points))
         lift_points, to_lift = split.points, split.values(len(points))
         uv = lift_uv[: len(points)]
@@ -526,10 +483,7 @@ def build_proxy(
 
     # lift every node to the surface through the piece's own triangles
     nodes = grid.node_uv().reshape(-1, 2)
-    loc = transfer.locate_points(nodes, lift_uv, lift_faces)
-    rest = np.full((n * n, 3), np.nan)
-    tri = lift_points[lift_faces[loc.face[loc.inside]]]
-    rest[loc.inside] = np.einsum("pk,pkd->pd", loc.bary[loc.inside], tri)
+    loc, rest = _surface_at(nodes, lift_uv, lift_faces, lift_points)
     rest = rest.reshape(n, n, 3)
     # each node's outward normal: the area-weighted vertex normals (in the mesh's own winding)
     # interpolated at the node, so the field is smooth across faces
@@ -564,25 +518,21 @@ def build_proxy(
             active = _hold_small_loops(active, split, border, lift_uv, grid)
         moved_local = np.flatnonzero(piece.inside)
 
+        # the points the edge search lifts lie just inside the border: look in the faces that
+        # touch it first (a few percent of the patch), then in all for any not found there
+        on_border = np.zeros(len(lift_uv), dtype=bool)
+        on_border[border] = True
+        border_faces = lift_faces[on_border[lift_faces].any(axis=1)]
+
         def to_rest(x: np.ndarray) -> np.ndarray:
-            # the points asked for lie just inside the border: look in the faces that touch it
-            # first (a few percent of the patch), then in all for any not found there
-            on_border = np.zeros(len(lift_uv), dtype=bool)
-            on_border[border] = True
-            near = np.flatnonzero(on_border[lift_faces].any(axis=1))
-            out = np.full((len(x), 3), np.nan)
-            todo = np.arange(len(x))
-            for faces in (lift_faces[near], lift_faces):
-                at = transfer.locate_points(x[todo], lift_uv, faces)
-                got = todo[at.inside]
-                out[got] = np.einsum("pk,pkd->pd", at.bary[at.inside], lift_points[faces[at.face[at.inside]]])
-                todo = todo[~at.inside]
-                if todo.size == 0:
-                    break
+            at, out = _surface_at(x, lift_uv, border_faces, lift_points)
+            miss = np.flatnonzero(~at.inside)
+            if miss.size:
+                out[miss] = _surface_at(x[miss], lift_uv, lift_faces, lift_points)[1]
             return out
 
         lift = (grid.node_uv(), lift_uv, border, to_rest, len(points))
-        edge = edge_fractions(rest, active, centers, radii, lift, shapes if lines else None)
+        edge = edge_fractions(rest, active, lift, shapes)
     W = transfer.barycentric_matrix(uv[moved_local], grid)
     if timings is not None:
         timings["projection"] = timings.get("projection", 0.0) + (flattened - start)

@@ -102,3 +102,40 @@ def inside_any(points: np.ndarray, shapes: Sequence[Shape]) -> np.ndarray:
             break
         inside[rest] = distance_to_segment(points[rest], s.a, s.b) < s.radius
     return inside
+
+
+#: Bisection steps for where a chord leaves a capsule (2^-40 of the chord).
+EXIT_BISECTIONS = 40
+
+
+def chord_exits(a: np.ndarray, d: np.ndarray, shapes: Sequence[Shape]) -> np.ndarray:
+    """For chords a + t d, the largest among the shapes that hold a of the t at which the chord
+    leaves that shape (0 where none holds a): for a sphere the exact larger root of the quadratic
+    (which may exceed 1), for a capsule the first exit in [0, 1] by bisection (1 if the chord ends
+    inside)."""
+    best = np.zeros(len(a))
+    for sh in shapes:
+        if sh.is_sphere:
+            f = a - sh.a
+            A = np.einsum("ij,ij->i", d, d)
+            B = 2 * np.einsum("ij,ij->i", f, d)
+            C = np.einsum("ij,ij->i", f, f) - sh.radius * sh.radius
+            disc = B * B - 4 * A * C
+            ok = (C < 0) & (A > 0) & (disc >= 0)
+            t = np.zeros(len(a))
+            t[ok] = (-B[ok] + np.sqrt(disc[ok])) / (2 * A[ok])
+            best = np.maximum(best, t)
+            continue
+        inside = distance_to_segment(a, sh.a, sh.b) < sh.radius
+        if not inside.any():
+            continue
+        a_in, d_in = a[inside], d[inside]
+        lo, hi = np.zeros(len(a_in)), np.ones(len(a_in))
+        out_at_end = distance_to_segment(a_in + d_in, sh.a, sh.b) >= sh.radius
+        for _ in range(EXIT_BISECTIONS):
+            mid = (lo + hi) / 2
+            out = distance_to_segment(a_in + mid[:, None] * d_in, sh.a, sh.b) >= sh.radius
+            hi = np.where(out, mid, hi)
+            lo = np.where(out, lo, mid)
+        best[inside] = np.maximum(best[inside], np.where(out_at_end, (lo + hi) / 2, 1.0))
+    return best

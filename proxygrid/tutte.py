@@ -21,6 +21,17 @@ from ._errors import ProxygridError
 OUTER_TIE = 1e-3
 
 
+def border_loops(points: np.ndarray, edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For border edges (e, 2) of a patch: the loop each belongs to (connected through shared
+    vertices, so a label per edge, not necessarily consecutive) and each label's 3D length."""
+    k = len(points)
+    g = sp.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(k, k))
+    _, comp = connected_components(g, directed=False)
+    loop = comp[edges[:, 0]]
+    lengths = np.bincount(loop, weights=np.linalg.norm(points[edges[:, 0]] - points[edges[:, 1]], axis=1))
+    return loop, lengths
+
+
 def _boundary(faces: np.ndarray) -> np.ndarray:
     e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
     _, inverse, counts = np.unique(np.sort(e, axis=1), axis=0, return_inverse=True, return_counts=True)
@@ -74,12 +85,7 @@ def mean_value_embedding(points: np.ndarray, faces: np.ndarray, center: np.ndarr
     out_deg = np.bincount(edges[:, 0], minlength=k)
     if out_deg.max() > 1:
         raise ProxygridError("faces: the patch's boundary touches itself at a vertex")
-    g = sp.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(k, k))
-    _, comp = connected_components(g, directed=False)
-    loop_of_edge = comp[edges[:, 0]]
-    lengths = np.bincount(
-        loop_of_edge, weights=np.linalg.norm(points[edges[:, 0]] - points[edges[:, 1]], axis=1)
-    )
+    loop_of_edge, lengths = border_loops(points, edges)
     if center is None:
         outer = int(np.argmax(lengths))
     else:
