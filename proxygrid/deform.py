@@ -15,7 +15,8 @@ from ._errors import ProxygridError
 from .model import Force, ForceState, Material
 from .proxy import Projection, ProxyGrid, RegionKind, build_proxy
 from .region import PreparedMesh, select_pieces
-from .shapes import Shape, overlap, vertices_in_shapes
+from .shapes import Shape, overlap
+from .region import vertices_in_shapes
 
 PROJECTIONS = ("conformal", "planar", "boundary-first")
 REGIONS = ("sphere", "box")

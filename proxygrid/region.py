@@ -141,3 +141,21 @@ def _position_key(vertices: np.ndarray, piece_faces: np.ndarray) -> tuple[float,
     numbering, so pieces of equal size are ordered by where they are."""
     p = vertices[np.unique(piece_faces.ravel())]
     return tuple(p[np.lexsort(p.T[::-1])].ravel().tolist())
+
+
+def vertices_in_shapes(prep: PreparedMesh, shapes) -> np.ndarray:
+    """Sorted welded indices of the vertices strictly inside any of the shapes (one KD-tree query of
+    balls along every segment, then the exact distance)."""
+    from .shapes import inside_any, sample_spheres
+
+    if not shapes:
+        return np.zeros(0, dtype=np.int64)
+    parts = [sample_spheres(s, s.radius / 2) for s in shapes]
+    centers = np.concatenate([c for c, _ in parts])
+    radii = np.concatenate([np.full(len(c), r) for c, r in parts])
+    hits = prep.tree.query_ball_point(centers, radii)
+    lists = [np.asarray(h, dtype=np.int64) for h in hits]
+    cand = np.unique(np.concatenate(lists)) if len(lists) > 1 else np.sort(lists[0])
+    if cand.size == 0:
+        return cand
+    return cand[inside_any(prep.vertices[cand], shapes)]

@@ -11,7 +11,8 @@ from typing import NamedTuple, Sequence
 
 import numpy as np
 
-from .region import PreparedMesh
+from ._tolerances import EXIT_BISECTIONS, TINY
+
 
 
 class Shape(NamedTuple):
@@ -38,7 +39,7 @@ def segment_distance(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndar
     """The distance between two segments (points when their ends coincide); Ericson's closest points."""
     d1, d2, r = a1 - a0, b1 - b0, a0 - b0
     a, e, f = float(d1 @ d1), float(d2 @ d2), float(d2 @ r)
-    eps = 1e-300
+    eps = TINY
     if a <= eps and e <= eps:
         return float(np.linalg.norm(r))
     if a <= eps:
@@ -77,22 +78,6 @@ def sample_spheres(shape: Shape, spacing: float) -> tuple[np.ndarray, np.ndarray
     return centers, float(math.hypot(shape.radius, step / 2))
 
 
-def vertices_in_shapes(prep: PreparedMesh, shapes: Sequence[Shape]) -> np.ndarray:
-    """Sorted welded indices of the vertices strictly inside any of the shapes (one KD-tree query of
-    balls along every segment, then the exact distance)."""
-    if not shapes:
-        return np.zeros(0, dtype=np.int64)
-    parts = [sample_spheres(s, s.radius / 2) for s in shapes]
-    centers = np.concatenate([c for c, _ in parts])
-    radii = np.concatenate([np.full(len(c), r) for c, r in parts])
-    hits = prep.tree.query_ball_point(centers, radii)
-    lists = [np.asarray(h, dtype=np.int64) for h in hits]
-    cand = np.unique(np.concatenate(lists)) if len(lists) > 1 else np.sort(lists[0])
-    if cand.size == 0:
-        return cand
-    return cand[inside_any(prep.vertices[cand], shapes)]
-
-
 def inside_any(points: np.ndarray, shapes: Sequence[Shape]) -> np.ndarray:
     """Whether each point lies strictly inside any of the shapes."""
     inside = np.zeros(len(points), dtype=bool)
@@ -104,8 +89,6 @@ def inside_any(points: np.ndarray, shapes: Sequence[Shape]) -> np.ndarray:
     return inside
 
 
-#: Bisection steps for where a chord leaves a capsule (2^-40 of the chord).
-EXIT_BISECTIONS = 40
 
 
 def chord_exits(a: np.ndarray, d: np.ndarray, shapes: Sequence[Shape]) -> np.ndarray:

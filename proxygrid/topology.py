@@ -1,0 +1,224 @@
+"""Mesh topology and per-vertex geometry: the one home of edges, border loops, face adjacency,
+orientation and vertex normals (as gpytoolbox keeps ``boundary_loops``, ``adjacency_matrix`` and
+``per_vertex_normals`` apart).
+
+Conventions: points (n, 3) float64, faces (m, 3) int indices into points. Half-edge ``3 f + j`` of
+face f runs ``faces[f, j] -> faces[f, j + 1]``. Everything is vectorized over faces and edges.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse import csgraph
+
+__all__ = [
+    "Adjacency",
+    "Orientation",
+    "border_edges",
+    "border_halfedges",
+    "border_loops",
+    "cycle_order",
+    "edge_keys",
+    "face_adjacency",
+    "face_normals",
+    "n_pieces",
+    "orient",
+    "vertex_normals",
+]
+
+
+def edge_keys(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
+    """One int64 per undirected edge a-b of a mesh with n vertices: min * n + max."""
+    a = np.asarray(a, dtype=np.int64)
+    b = np.asarray(b, dtype=np.int64)
+    return np.minimum(a, b) * n + np.maximum(a, b)
+
+
+def border_edges(faces: np.ndarray, n_points: int) -> np.ndarray:
+    """(e, 2) the edges used by one face only (the triangulation's border), each once as
+    (smaller, larger) vertex, ordered by that pair."""
+    a = np.concatenate([faces[:, 0], faces[:, 1], faces[:, 2]])
+    b = np.concatenate([faces[:, 1], faces[:, 2], faces[:, 0]])
+    keys = np.sort(edge_keys(a, b, n_points))
+    single = np.ones(len(keys), dtype=bool)
+    same = keys[1:] == keys[:-1]
+    single[1:] &= ~same
+    single[:-1] &= ~same
+    k = keys[single]
+    return np.column_stack([k // n_points, k % n_points])
+
+
+def border_halfedges(faces: np.ndarray) -> np.ndarray:
+    """(e, 2) the border's half-edges in their faces' winding: the edges (faces[:, [0, 1]], then
+    [1, 2], then [2, 0]) that no other face shares."""
+    e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    if len(e) == 0:
+        return e
+    keys = edge_keys(e[:, 0], e[:, 1], int(faces.max()) + 1)
+    _, inverse, counts = np.unique(keys, return_inverse=True, return_counts=True)
+    return e[counts[inverse.ravel()] == 1]
+
+
+def border_loops(points: np.ndarray, edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For border edges (e, 2) of a patch: the loop each belongs to (connected through shared
+    vertices, so a label per edge, not necessarily consecutive) and each label's 3D length."""
+    k = len(points)
+    g = sp.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(k, k))
+    _, comp = csgraph.connected_components(g, directed=False)
+    loop = comp[edges[:, 0]]
+    lengths = np.bincount(loop, weights=np.linalg.norm(points[edges[:, 0]] - points[edges[:, 1]], axis=1))
+    return loop, lengths
+
+
+def cycle_order(edges: np.ndarray, n: int) -> np.ndarray:
+    """The vertices of a directed cycle (e, 2) in order, starting after its smallest vertex's
+    predecessor: list ranking by pointer jumping (no loop over the vertices)."""
+    verts = edges[:, 0]
+    succ = np.full(n, -1)
+    succ[edges[:, 0]] = edges[:, 1]
+    start = verts.min()
+    last = edges[edges[:, 1] == start, 0][0]
+    nxt = succ.copy()
+    nxt[last] = last
+    dist = np.zeros(n, dtype=np.int64)
+    dist[verts] = (nxt[verts] != verts).astype(np.int64)
+    for _ in range(64):
+        far = nxt[verts]
+        if np.all(nxt[far] == far):
+            dist[verts] = dist[verts] + np.where(far != verts, dist[far], 0)
+            break
+        dist[verts] = dist[verts] + dist[far] * (far != verts)
+        nxt[verts] = nxt[far]
+    return verts[np.argsort(-dist[verts], kind="stable")]
+
+
+class Adjacency(NamedTuple):
+    """Faces across each edge of a triangulation."""
+
+    nbr: np.ndarray  # (m, 3) face across edge j (faces[f, j] -> faces[f, j+1]), -1 unless manifold
+    same: np.ndarray  # (m, 3) bool: that face traverses the edge in the same direction
+    f1: np.ndarray  # (p,) every pair of faces sharing an edge, manifold or not (for pieces)
+    f2: np.ndarray
+    n_nonmanifold: int  # edges with three faces or more
+
+
+def face_adjacency(faces: np.ndarray) -> Adjacency:
+    """Faces across each edge, from the sorted undirected edge keys."""
+    m = len(faces)
+    a = faces.ravel()
+    b = faces[:, [1, 2, 0]].ravel()
+    key = edge_keys(a, b, int(faces.max()) + 1)
+    order = np.argsort(key)
+    ks = key[order]
+    eq = np.zeros(len(ks) + 1, dtype=bool)  # eq[i]: sorted half-edges i and i + 1 share an edge
+    np.equal(ks[1:], ks[:-1], out=eq[:-2])
+    prev = np.concatenate([[False], eq[:-3]])
+    nxt = eq[1:-1]
+    idx = np.flatnonzero(eq[:-2])
+    pair = idx[~prev[idx] & ~nxt[idx]]  # edges with exactly two half-edges
+    h1, h2 = order[pair], order[pair + 1]
+    fwd = a < b
+    same = np.zeros(3 * m, dtype=bool)
+    same[h1] = same[h2] = fwd[h1] == fwd[h2]
+    nbr = np.full(3 * m, -1, dtype=np.int64)
+    nbr[h1], nbr[h2] = h2 // 3, h1 // 3
+    return Adjacency(
+        nbr=nbr.reshape(m, 3),
+        same=same.reshape(m, 3),
+        f1=order[idx] // 3,
+        f2=order[idx + 1] // 3,
+        n_nonmanifold=int(np.count_nonzero(eq[:-2] & ~prev & nxt)),
+    )
+
+
+def n_pieces(adj: Adjacency, m: int) -> int:
+    """Pieces of the m faces connected through shared edges (manifold or not)."""
+    graph = sp.csr_matrix((np.ones(len(adj.f1)), (adj.f1, adj.f2)), shape=(m, m))
+    return int(csgraph.connected_components(graph, directed=True, connection="weak")[0])
+
+
+class Orientation(NamedTuple):
+    faces: np.ndarray
+    consistent: bool
+    n_pieces: int
+    n_nonmanifold: int
+
+
+def _flips(adj: Adjacency, m: int) -> tuple[np.ndarray, np.ndarray, int]:
+    """Each face's flip relative to the root of its piece (a breadth-first tree of the face
+    graph through manifold edges, flips accumulated by pointer jumping), the pieces' labels and
+    their number."""
+    has = adj.nbr >= 0
+    own = np.arange(m)
+    indices = np.where(has, adj.nbr, own[:, None]).ravel()
+    indptr = np.append(np.arange(0, 3 * m + 1, 3), 0)
+    graph = sp.csr_matrix((np.ones(3 * m), indices, indptr[: m + 1]), shape=(m, m))
+    count, labels = csgraph.connected_components(graph, directed=True, connection="weak")
+    roots = np.zeros(1, np.int64) if count == 1 else np.unique(labels, return_index=True)[1]
+    root = m  # a virtual root joined to the lowest face of each piece
+    indptr[m + 1] = indptr[m] + count
+    tree = sp.csr_matrix(
+        (np.ones(len(indices) + count), np.concatenate([indices, roots]), indptr),
+        shape=(m + 1, m + 1),
+    )
+    _, pred = csgraph.breadth_first_order(tree, root, directed=True, return_predecessors=True)
+    ptr = pred.astype(np.int64)
+    ptr[root] = root
+    acc = np.zeros(m + 1, dtype=bool)
+    across = np.argmax(adj.nbr == ptr[:m, None], axis=1)  # 0 for roots, masked below
+    acc[:m] = adj.same[own, across] & (ptr[:m] != root)
+    while not np.all(ptr == root):
+        acc ^= acc[ptr]
+        ptr = ptr[ptr]
+    return acc[:m], labels, int(count)
+
+
+def orient(faces: np.ndarray) -> Orientation:
+    """Consistent winding over each piece (faces connected through manifold edges), keeping the
+    winding of the majority of its faces (ties: the lowest face's); a flipped face (a, b, c)
+    becomes (a, c, b). ``consistent`` is False for a non-orientable piece (a best effort then)."""
+    m = len(faces)
+    adj = face_adjacency(faces)
+    flip, labels, count = _flips(adj, m)
+    if count == 1:
+        if 2 * np.count_nonzero(flip) > m:
+            flip = ~flip
+    else:
+        n_flip = np.bincount(labels, weights=flip, minlength=count)
+        size = np.bincount(labels, minlength=count)
+        flip ^= (2 * n_flip > size)[labels]
+    has = adj.nbr >= 0
+    bad = has & (adj.same ^ flip[:, None] ^ flip[np.where(has, adj.nbr, 0)])
+    out = faces.copy()
+    out[flip] = out[flip][:, [0, 2, 1]]
+    return Orientation(out, not bad.any(), count, adj.n_nonmanifold)
+
+
+def face_normals(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(m, 3) (p1 - p0) x (p2 - p0) per face: twice its area times its unit normal, in its winding."""
+    p = points[faces]
+    return np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+
+
+def vertex_normals(points: np.ndarray, faces: np.ndarray, *, unit: bool = True, incidence=None) -> np.ndarray:
+    """(n, 3) area-weighted vertex normals in the faces' winding: the sum of the adjacent faces'
+    `face_normals`, made unit length (zero where they cancel) unless ``unit`` is False.
+
+    ``incidence`` (n, m), a vertex-to-face matrix, sums through a sparse product (faster when
+    the same mesh is asked many times); otherwise by bincount.
+    """
+    fn = face_normals(points, faces)
+    if incidence is not None:
+        vn = np.asarray(incidence @ fn)
+    else:
+        n = len(points)
+        vn = np.column_stack(
+            [np.bincount(faces.ravel(), weights=np.repeat(fn[:, d], 3), minlength=n) for d in range(3)]
+        )
+    if not unit:
+        return vn
+    length = np.linalg.norm(vn, axis=1, keepdims=True)
+    return vn / np.where(length > 0, length, 1.0)
