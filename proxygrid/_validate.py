@@ -112,3 +112,16 @@ def direction_vector(value: Any, name: str) -> np.ndarray | None:
     if axis.shape != (3,) or not np.isfinite(axis).all() or not np.any(axis):
         raise ProxygridError(f"{name}={value!r}: expected a finite, nonzero 3-vector")
     return axis
+
+
+def first_unfit_force(kinds, region: str) -> int | None:
+    """The index of the first force whose kind the region cannot take (a force along a segment on
+    the thesis's square), or None: the one place of that rule; callers word it for their option."""
+    from .registry import FORCE_KINDS, REGIONS
+
+    if REGIONS[region].segments:
+        return None
+    for i, kind in enumerate(kinds):
+        if FORCE_KINDS[kind].needs_end:
+            return i
+    return None
