@@ -23,7 +23,7 @@ import numpy as np
 import trimesh
 
 import proxygrid as pg
-from proxygrid.prepared import prepared
+from proxygrid.select import prepared
 from proxygrid.render_options import parse_size
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -18,7 +18,7 @@ import numpy as np
 import trimesh
 
 import proxygrid as pg
-from proxygrid.prepared import prepared
+from proxygrid.select import prepared
 
 ROOT = Path(__file__).resolve().parents[1]
 

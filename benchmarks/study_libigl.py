@@ -31,7 +31,7 @@ import numpy as np
 import scipy.sparse as sp
 
 import proxygrid as pg
-from proxygrid.prepared import prepared
+from proxygrid.select import prepared
 from solver import Coefficients, static_solve
 
 from ._common import (StudyResult, best_of, bunny, bunny_flat_site, bunny_force_site, have_bunny, print_table,

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 import proxygrid as pg
-from proxygrid.prepared import prepared
+from proxygrid.select import prepared
 
 from ._common import (StudyResult, bunny, bunny_force_site, have_bunny, print_table, save_figure, sphere,
                       write_csv)

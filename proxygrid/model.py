@@ -11,9 +11,7 @@ from solver import Coefficients, SolverError
 
 from ._errors import SceneError
 from .keyframes import Track, track
-
-
-KINDS = ("sphere", "line", "radial")
+from .registry import DEFAULT_FORCE_KIND, FORCE_KINDS, kinds_with
 
 
 class ForceState(NamedTuple):
@@ -24,8 +22,8 @@ class ForceState(NamedTuple):
     magnitude: float
     force_radius: float
     deform_radius: float
-    kind: str = "sphere"
-    end: np.ndarray | None = None  # the segment's second point, for kind "line"
+    kind: str = DEFAULT_FORCE_KIND
+    end: np.ndarray | None = None  # the segment's second point, for a kind along a segment
 
     @property
     def on(self) -> bool:
@@ -71,15 +69,16 @@ class Force:
     magnitude: Any
     force_radius: Any
     deform_radius: Any
-    kind: str = "sphere"
+    kind: str = DEFAULT_FORCE_KIND
     end: Any = None
     tracks: dict[str, Track] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        if self.kind not in KINDS:
-            raise SceneError(f"force.kind={self.kind!r}: expected one of {KINDS}")
+        if self.kind not in FORCE_KINDS:
+            raise SceneError(f"force.kind={self.kind!r}: expected one of {tuple(FORCE_KINDS)}")
+        kind = FORCE_KINDS[self.kind]
         direction = self.direction
-        if self.kind == "radial" and direction is None:
+        if not kind.uses_direction and direction is None:
             direction = [0.0, 0.0, 1.0]  # unused: the load follows the surface's normal
         tracks = {
             "center": track("force.center", self.center, vector=True),
@@ -88,12 +87,13 @@ class Force:
             "force_radius": track("force.force_radius", self.force_radius),
             "deform_radius": track("force.deform_radius", self.deform_radius),
         }
-        if self.kind == "line":
+        if kind.needs_end:
             if self.end is None:
-                raise SceneError("force.end: a line force needs its second point, end=[x, y, z]")
+                raise SceneError(f"force.end: a {self.kind} force needs its second point, end=[x, y, z]")
             tracks["end"] = track("force.end", self.end, vector=True)
         elif self.end is not None:
-            raise SceneError(f"force.end: only a line force has an end (this force's kind is {self.kind!r})")
+            raise SceneError(f"force.end: only a {' or '.join(kinds_with(needs_end=True))} force has an end "
+                             f"(this force's kind is {self.kind!r})")
         norms = np.linalg.norm(tracks["direction"].values, axis=1)
         if np.any(norms == 0):
             raise SceneError("force.direction: must not be the zero vector")

@@ -398,7 +398,7 @@ def render_frames(
     mesh = scene.mesh
     weld = mesh.weld_index
     faces = mesh.welded_faces
-    from .prepared import prepared
+    from .select import prepared
 
     incidence = prepared(mesh).incidence.astype(float)
     rest_w = mesh.welded_vertices

@@ -53,7 +53,8 @@ from pathlib import Path
 from typing import Any, Literal
 
 from ._errors import ProxygridError, SceneError
-from .model import KINDS, MATERIAL_FIELDS, Force, Material
+from .model import MATERIAL_FIELDS, Force, Material
+from .registry import FORCE_KINDS as KINDS
 
 __all__ = ["FORMATS", "Output", "SceneFile", "SceneSpec", "load_scene", "read_scene_file"]
 

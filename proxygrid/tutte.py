@@ -93,7 +93,7 @@ def mean_value_embedding(points: np.ndarray, faces: np.ndarray, center: np.ndarr
         per_loop = np.bincount(loop_of_edge)
         mean = np.bincount(loop_of_edge, weights=dist) / np.maximum(per_loop, 1)
         mean = np.where(per_loop > 0, mean, -np.inf)
-        # loops that end the region (cut at the sphere, proxygrid.clip) are all as far: the longest
+        # loops that end the region (cut at the sphere, proxygrid.cut) are all as far: the longest
         far = np.flatnonzero(mean >= mean.max() * (1 - OUTER_TIE))
         outer = int(far[np.argmax(lengths[far])])
     # close every inner loop by a virtual vertex, so the patch is a disk

@@ -10,7 +10,7 @@ from proxygrid.deform import DeformReport
 
 MESHES = Path(__file__).resolve().parents[1] / ".." / "shared" / "meshes"
 # All four meshes; the teapot's regions include tubes cut across their open rims (annuli whose
-# inner loops the map may shrink below a grid cell: held by the nearest node, proxygrid.proxy).
+# inner loops the map may shrink below a grid cell: held by the nearest node, proxygrid.grid).
 NAMES = ["stanford-bunny", "spot", "suzanne", "teapot"]
 POSITIONS = 20
 #: The staircase edge of DESIGN.md's active-node rule leaves an O(h^2) step where the region ends;

@@ -238,7 +238,7 @@ def test_a_line_force_arrow_stands_at_the_segment_midpoint(tmp_path):
 
 def test_radial_arrows_stand_on_the_normal_out_for_a_push_in_for_a_suck():
     import trimesh
-    from proxygrid.prepared import prepared
+    from proxygrid.select import prepared
 
     ball = trimesh.creation.icosphere(subdivisions=3)
     s = Scene((np.asarray(ball.vertices), np.asarray(ball.faces)), forces=[])

@@ -3,7 +3,7 @@
 The two meshes are the same piecewise-linear surface, so at 10 seeded force positions the peaks
 must agree within 2 % and the fields within 3 % of the peak at the original vertices (issue 3),
 at resolution 33 with the default projection. The least-squares conformal map is computed on the
-part of each piece inside the sphere, cut exactly at the sphere (proxygrid.clip), so its free
+part of each piece inside the sphere, cut exactly at the sphere (proxygrid.cut), so its free
 border is the same curve on both meshes; a hole of the mesh inside the sphere (the bunny's base)
 clamps where the surface ends. Measured (-s), peaks / fields at worst over the 10 positions: force
 radius R 0.73 % / 1.6 %, R/2 0.53 % / 1.1 %, R/3 0.81 % / 1.4 %; boundary-first at 129 nodes

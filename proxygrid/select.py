@@ -1,19 +1,26 @@
-"""Step 1 of the pipeline: the part of a surface inside the deformation spheres, split into pieces.
+"""Stage 1, select: the part of a surface inside the forces' deformation regions, split into pieces.
 
-Works on the welded mesh. A KD-tree ball query finds the vertices inside; the patch is the faces with
-a vertex inside, found through a vertex-to-face incidence matrix built once per mesh; pieces are the
-connected components of the patch. Nothing here passes over the whole mesh per call.
+Works on the welded mesh (`PreparedMesh`, made once per mesh and kept on it). Forces whose regions
+overlap form one group (`group_forces`); a group's region is the union of its shapes (spheres, or
+capsules for forces along a segment). A KD-tree ball query finds the vertices inside; the patch is
+the faces with a vertex inside, found through a vertex-to-face incidence matrix; pieces are the
+connected components of the patch (`select`, handing a `Selection` to the cut stage). Nothing here
+passes over the whole mesh per call.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple, Sequence
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
+
+from .registry import FORCE_KINDS, REGIONS
+from .shapes import Shape, inside_any, overlap, sample_spheres
+from .topology import face_adjacency
 
 
 @dataclass(eq=False)
@@ -100,24 +107,24 @@ def select_pieces(prep: PreparedMesh, inside_ids: np.ndarray) -> list[Piece]:
         return []
     faces = prep.faces[face_ids]
     m = len(faces)
-    # faces adjacent through manifold edges
-    e = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
-    owner = np.tile(np.arange(m), 3)
-    keys = e[:, 0].astype(np.int64) * len(prep.vertices) + e[:, 1]  # one integer per edge: a fast unique
-    _, inverse, counts = np.unique(keys, return_inverse=True, return_counts=True)
-    inverse = inverse.ravel()
-    two = counts[inverse] == 2
-    order = np.argsort(inverse[two], kind="stable")
-    pairs = owner[two][order].reshape(-1, 2)
-    graph = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(m, m))
+    nbr = face_adjacency(faces).nbr  # faces adjacent through manifold edges
+    own, side = np.nonzero(nbr >= 0)
+    graph = sp.coo_matrix((np.ones(len(own)), (own, nbr[own, side])), shape=(m, m))
     count, labels = connected_components(graph, directed=False)
     f_order = np.argsort(labels, kind="stable")
     f_bounds = np.searchsorted(labels[f_order], np.arange(count + 1))
-    # larger pieces first, so a vertex shared with a sliver moves with the larger piece; pieces of
-    # equal size in an order set by their vertices' positions, so the result does not depend on how
-    # the mesh numbers its vertices and faces
-    sizes = np.diff(f_bounds)
     piece_faces = [faces[f_order[f_bounds[k] : f_bounds[k + 1]]] for k in range(count)]
+    return _claim(prep, piece_faces, np.diff(f_bounds), inside_ids)
+
+
+def _claim(prep: PreparedMesh, piece_faces: list[np.ndarray], sizes: np.ndarray, inside_ids: np.ndarray) -> list[Piece]:
+    """The pieces, larger first, each claiming its vertices inside that no earlier piece claimed.
+
+    Larger pieces first, so a vertex shared with a sliver moves with the larger piece; pieces of
+    equal size in an order set by their vertices' positions, so the result does not depend on how
+    the mesh numbers its vertices and faces.
+    """
+    count = len(piece_faces)
     order = sorted(range(count), key=lambda k: -sizes[k])
     if len(set(sizes.tolist())) < count:
         order = sorted(order, key=lambda k: (-sizes[k], _position_key(prep.vertices, piece_faces[k])))
@@ -143,11 +150,9 @@ def _position_key(vertices: np.ndarray, piece_faces: np.ndarray) -> tuple[float,
     return tuple(p[np.lexsort(p.T[::-1])].ravel().tolist())
 
 
-def vertices_in_shapes(prep: PreparedMesh, shapes) -> np.ndarray:
+def vertices_in_shapes(prep: PreparedMesh, shapes: Sequence[Shape]) -> np.ndarray:
     """Sorted welded indices of the vertices strictly inside any of the shapes (one KD-tree query of
     balls along every segment, then the exact distance)."""
-    from .shapes import inside_any, sample_spheres
-
     if not shapes:
         return np.zeros(0, dtype=np.int64)
     parts = [sample_spheres(s, s.radius / 2) for s in shapes]
@@ -159,3 +164,72 @@ def vertices_in_shapes(prep: PreparedMesh, shapes) -> np.ndarray:
     if cand.size == 0:
         return cand
     return cand[inside_any(prep.vertices[cand], shapes)]
+
+
+def prepared(mesh: Any) -> PreparedMesh:
+    """The PreparedMesh of a loaded Mesh, built on first use and cached on it."""
+    prep = getattr(mesh, "_proxygrid_prepared", None)
+    if prep is None:
+        prep = PreparedMesh.build(mesh.welded_vertices, mesh.welded_faces, tree=mesh.kdtree)
+        object.__setattr__(mesh, "_proxygrid_prepared", prep)
+    return prep
+
+
+def shape_of(state: Any, scale: float = 1.0) -> Shape:
+    """The deformation region of a force at one frame (its kind's shape, radius times ``scale``)."""
+    return FORCE_KINDS[state.kind].module.shape(state, scale)
+
+
+def group_forces(states: Sequence[Any]) -> list[list[int]]:
+    """Indices of forces grouped so that forces whose deformation regions overlap share a group."""
+    n = len(states)
+    parent = list(range(n))
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    shapes = [shape_of(s) for s in states]
+    if n > 1 and all(sh.is_sphere for sh in shapes):
+        c = np.array([sh.a for sh in shapes])
+        r = np.array([sh.radius for sh in shapes])
+        close = np.linalg.norm(c[:, None] - c[None, :], axis=2) < r[:, None] + r[None, :]
+        for i, j in zip(*np.nonzero(np.triu(close, 1)), strict=True):
+            parent[find(int(i))] = find(int(j))
+    elif n > 1:
+        for i in range(n):
+            for j in range(i + 1, n):
+                if overlap(shapes[i], shapes[j]):
+                    parent[find(i)] = find(j)
+    groups: dict[int, list[int]] = {}
+    for i in range(n):
+        groups.setdefault(find(i), []).append(i)
+    return list(groups.values())
+
+
+@dataclass(eq=False)
+class Selection:
+    """A group's region on the mesh, handed to the cut stage.
+
+    Attributes
+    ----------
+    shapes : list of Shape
+        The group's deformation regions (spheres, or capsules along segments).
+    gather : list of Shape
+        The shapes the patch was gathered from (the box region's circumballs are wider).
+    pieces : list of Piece
+        The patch's connected pieces.
+    """
+
+    shapes: list[Shape]
+    gather: list[Shape]
+    pieces: list[Piece]
+
+
+def select(prep: PreparedMesh, states: Sequence[Any], region: str) -> Selection:
+    """Stage 1: the pieces of the surface inside a group's deformation regions."""
+    shapes = [shape_of(s) for s in states]
+    gather = [shape_of(s, REGIONS[region].ball_scale) for s in states]
+    return Selection(shapes, gather, select_pieces(prep, vertices_in_shapes(prep, gather)))

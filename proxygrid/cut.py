@@ -1,4 +1,5 @@
-"""A piece's patch cut where the surface leaves the region, so its part inside is flattened alone.
+"""Stage 2, cut: a piece's patch cut where the surface leaves the region, so its part inside is
+flattened alone (`cut_piece`, handing a `Cut` to the flatten stage).
 
 The patch (DESIGN.md step 1) is the faces with a vertex inside, so its outer ring of faces reaches
 past the sphere by up to one edge: twice as far on a mesh as on its subdivision. The least-squares
@@ -11,18 +12,17 @@ lifted through it (step 4) lie inside the region exactly where the surface does.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import NamedTuple, Sequence
 
 import numpy as np
 import scipy.sparse as sp
 
+from ._tolerances import CUT_MIN, EXIT_ROUNDS
+from .registry import PROJECTIONS, REGIONS
+from .select import Piece, PreparedMesh
 from .shapes import Shape, chord_exits, inside_any
-
-#: A cut point is kept at least this fraction of its edge away from the inside corner, so that no
-#: face of the inside part is a sliver of zero area.
-CUT_MIN = 1e-3
-#: Rounds of "leave the shape that holds the point" along an edge, for a union of shapes.
-EXIT_ROUNDS = 4
+from .topology import face_adjacency, n_pieces
 
 
 class SplitPatch(NamedTuple):
@@ -144,3 +144,62 @@ def exit_fractions(a: np.ndarray, b: np.ndarray, shapes: Sequence[Shape]) -> np.
         step = np.minimum(chord_exits(p[still], b[still] - p[still], shapes), 1.0)
         t[still] = t[still] + step * (1.0 - t[still])
     return t
+
+
+@dataclass(eq=False)
+class Cut:
+    """A piece ready to flatten: its own triangles, or the part inside the region cut at its edge.
+
+    Attributes
+    ----------
+    piece : Piece
+    shapes : list of Shape
+        The region the piece was cut at.
+    points : (q, 3) float
+        The points the map is computed on (and nodes are lifted through): the piece's p vertices,
+        then (when cut) the cut points.
+    faces : (f, 3) int
+        The triangles to flatten: the part inside, or the whole piece.
+    split : SplitPatch or None
+        The cut, or None where the piece is flattened whole.
+    """
+
+    piece: Piece
+    shapes: list[Shape]
+    points: np.ndarray
+    faces: np.ndarray
+    split: SplitPatch | None
+
+    @property
+    def n_real(self) -> int:
+        """The number of the piece's own vertices (those numbered after are cut points)."""
+        return len(self.piece.vertices)
+
+    def values(self) -> sp.csr_matrix | None:
+        """(q, p) sparse: a field on the piece's vertices at the cut's points (None: the same)."""
+        return None if self.split is None else self.split.values(self.n_real)
+
+
+def cut_piece(prep: PreparedMesh, piece: Piece, shapes: Sequence[Shape], *, projection: str, region: str) -> Cut:
+    """Stage 2: the piece cut at the region's edge where the projection and region want it and it
+    is possible (a face crosses the edge and the part inside is one piece through edges: two lobes
+    joined only outside the region keep their common flattening); otherwise the whole piece."""
+    points = prep.vertices[piece.vertices]
+    split = None
+    if not REGIONS[region].square and PROJECTIONS[projection].cut:
+        split = _inside_part(points, piece, shapes)
+    if split is None:
+        return Cut(piece, list(shapes), points, piece.faces, None)
+    return Cut(piece, list(shapes), split.points, split.inside_faces, split)
+
+
+def _inside_part(points: np.ndarray, piece: Piece, shapes: Sequence[Shape]) -> SplitPatch | None:
+    # inside by position: a vertex that another piece moves still belongs to this piece's surface
+    inside = inside_any(points, shapes)
+    corner = inside[piece.faces]
+    if corner.all() or not corner.any(axis=1).all():
+        return None
+    split = split_patch(points, piece.faces, inside, shapes)
+    if n_pieces(face_adjacency(split.inside_faces), len(split.inside_faces)) != 1:
+        return None
+    return split

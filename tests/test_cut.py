@@ -1,4 +1,4 @@
-"""The piece cut at the region's edge (proxygrid.clip) and what it gives the plate.
+"""The piece cut at the region's edge (proxygrid.cut) and what it gives the plate.
 
 - the cut points lie on the sphere, the part inside lies in the ball, and its area is that of
   the polygon through the cut points (no gaps, no overlaps), in the faces' own winding;
@@ -15,7 +15,7 @@ import trimesh
 
 from benchmarks._common import random_sheet
 from proxygrid import Force, Material, deform
-from proxygrid.clip import split_patch
+from proxygrid.cut import split_patch
 from proxygrid.shapes import Shape, inside_any
 
 

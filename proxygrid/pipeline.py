@@ -1,0 +1,165 @@
+"""The pipeline of DESIGN.md ("From mesh to grid and back"), stage by stage:
+
+    select (`proxygrid.select`) -> cut (`proxygrid.cut`) -> flatten (`proxygrid.flatten`)
+    -> grid (`proxygrid.grid`) -> solve (`proxygrid.solve`) -> transfer (`proxygrid.writeback`)
+
+Each stage takes and returns dataclasses. `build_grids` runs the first four for a group of forces
+whose regions overlap; `static_path` runs all six for the static solution, the one path that
+`proxygrid.deform` and `proxygrid.Scene.static` share. A scene adds only what time needs
+(`proxygrid.scene`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+from typing import Any, Sequence
+
+import numpy as np
+
+from solver import Coefficients
+
+from . import writeback
+from ._errors import ProxygridError, SceneError
+from ._flatten_piece import flatten_piece
+from ._validate import choice, direction_vector, first_unfit_force, resolution_or_spacing
+from .cut import cut_piece
+from .grid import ProxyGrid, build_grid
+from .registry import DEFAULT_PROJECTION, DEFAULT_REGION, REGIONS, projection_names
+from .select import PreparedMesh, group_forces, select
+from .solve import needs_solve, solve_static
+from .stats import DeformReport
+
+
+@dataclass(frozen=True, eq=False)
+class GridOptions:
+    """How regions become grids: ``resolution`` nodes per side (or ``spacing`` h, which wins),
+    the projection, the region kind and the 3D direction u follows (None: the default axis)."""
+
+    resolution: int | None = 33
+    spacing: float | None = None
+    projection: str = DEFAULT_PROJECTION
+    region: str = DEFAULT_REGION
+    u_axis: np.ndarray | None = None
+
+    @classmethod
+    def checked(cls, resolution: Any, spacing: Any, projection: Any, region: Any, u_axis: Any) -> GridOptions:
+        """Validated options (ProxygridError naming the option)."""
+        resolution_or_spacing(resolution, spacing)
+        choice("projection", projection, projection_names())
+        choice("region", region, tuple(REGIONS))
+        axis = direction_vector(u_axis, "u_axis")
+        return cls(None if spacing is not None else int(resolution), None if spacing is None else float(spacing),
+                   projection, region, axis)
+
+    def with_spacing(self, spacing: float) -> GridOptions:
+        return replace(self, resolution=None, spacing=float(spacing))
+
+
+def check_forces_fit(kinds: Sequence[str], region: str) -> None:
+    """SceneError when a force's kind cannot use the region (a segment on the thesis's square)."""
+    i = first_unfit_force(kinds, region)
+    if i is not None:
+        takes = next(n for n, r in REGIONS.items() if r.segments)
+        raise SceneError(
+            f"forces[{i}]: a {kinds[i]} force needs region={takes!r} (region={region!r} is the thesis's square "
+            "around a point)"
+        )
+
+
+def _add(timings: dict[str, float] | None, stage: str, since: float) -> float:
+    now = time.perf_counter()
+    if timings is not None:
+        timings[stage] = timings.get(stage, 0.0) + (now - since)
+    return now
+
+
+def build_grids(
+    prep: PreparedMesh,
+    states: Sequence[Any],
+    options: GridOptions,
+    report: DeformReport,
+    timings: dict[str, float] | None = None,
+) -> list[ProxyGrid]:
+    """Stages 1 to 4 for one group of forces: every proxy grid its region needs, one per piece.
+
+    A closed piece wholly inside a region, or one that no map can flatten, is left unmoved and
+    said in ``report``. With ``timings``, seconds are added under "region", "projection" (cut
+    and flatten) and "grid".
+    """
+    t = time.perf_counter()
+    selection = select(prep, states, options.region)
+    t = _add(timings, "region", t)
+    grids = []
+    for piece in selection.pieces:
+        if piece.enclosed and not REGIONS[options.region].square:
+            report.skipped.append(
+                f"a closed piece of {piece.vertices.size} vertices lies wholly inside the sphere: left unmoved"
+            )
+            report.unmoved.append(piece.vertices[piece.inside])
+            continue
+        try:
+            cut = cut_piece(prep, piece, selection.shapes, projection=options.projection, region=options.region)
+            flat = flatten_piece(cut, states, projection=options.projection, region=options.region,
+                                 u_axis=options.u_axis)
+            t = _add(timings, "projection", t)
+            grids.append(build_grid(cut, flat, states, region=options.region, resolution=options.resolution,
+                                    spacing=options.spacing))
+            t = _add(timings, "grid", t)
+        except ProxygridError as err:
+            report.skipped.append(f"a piece of {piece.vertices.size} vertices was not deformed: {err}")
+            report.unmoved.append(piece.vertices[piece.inside])
+            t = time.perf_counter()
+    return grids
+
+
+@dataclass(eq=False)
+class StaticResult:
+    """The static solution of a set of forces on a prepared mesh.
+
+    Attributes
+    ----------
+    displacement : (w, 3) float
+        Of every welded vertex.
+    grids : list of ProxyGrid
+    grid_displacement : list of (M, N, 3) float
+        Each grid's node displacement (zero for a grid with no load and no slope).
+    solves : int
+    """
+
+    displacement: np.ndarray
+    grids: list[ProxyGrid] = field(default_factory=list)
+    grid_displacement: list[np.ndarray] = field(default_factory=list)
+    solves: int = 0
+
+
+def static_path(
+    prep: PreparedMesh,
+    states: Sequence[Any],
+    coefficients: Coefficients,
+    slopes: Sequence[float],
+    options: GridOptions,
+    report: DeformReport,
+) -> StaticResult:
+    """All six stages for the static solution (t -> infinity) under the forces that are on:
+    select, cut, flatten and grid per group (`build_grids`), then solve and transfer per grid.
+    Seconds by stage are added to ``report.timings``."""
+    result = StaticResult(np.zeros_like(prep.vertices))
+    states = [s for s in states if s.on]
+    for group in group_forces(states):
+        group_states = [states[i] for i in group]
+        for proxy in build_grids(prep, group_states, options, report, report.timings):
+            report.grids.append(proxy)
+            result.grids.append(proxy)
+            load = proxy.load(group_states)
+            if not needs_solve(load, slopes):
+                result.grid_displacement.append(np.zeros(proxy.shape + (3,)))
+                continue
+            t0 = time.perf_counter()
+            q = solve_static(proxy, load, coefficients, slopes)
+            t1 = _add(report.timings, "solve", t0)
+            writeback.add_displacement(result.displacement, proxy, q)
+            _add(report.timings, "transfer", t1)
+            result.grid_displacement.append(q)
+            result.solves += 1
+    return result

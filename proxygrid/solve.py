@@ -1,0 +1,53 @@
+"""Stage 5, solve: the plate equation on a proxy grid (package ``solver``), the static path that
+`proxygrid.deform` and `proxygrid.Scene.static` share, and the steppers a scene keeps per grid."""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from solver import Coefficients, Stepper, static_solve
+
+from .grid import ProxyGrid
+
+
+def stiffness_only(coefficients: Coefficients) -> Coefficients:
+    """The same stiffness with no density and no damping (the static problem K q = f)."""
+    c = coefficients
+    return Coefficients(c.b, c.c, c.d, density=0.0, damping=0.0)
+
+
+def solve_static(proxy: ProxyGrid, load: np.ndarray, coefficients: Coefficients, slopes: Sequence[float]) -> np.ndarray:
+    """Stage 5 (static): the (M, N, 3) equilibrium K q = f on the grid, clamped at its true edge."""
+    return static_solve(
+        load,
+        proxy.h,
+        stiffness_only(coefficients),
+        slopes=slopes,
+        normal=proxy.normal,
+        active=proxy.active,
+        edge=proxy.edge_for(slopes),
+    )
+
+
+def needs_solve(load: np.ndarray, slopes: Sequence[float]) -> bool:
+    """Whether a grid's static solution is not zero: it has a load or a slope."""
+    return bool(load.any()) or any(slopes)
+
+
+def make_stepper(
+    proxy: ProxyGrid, coefficients: Coefficients, slopes: Sequence[float], dt: float, scheme: str
+) -> Stepper:
+    """Stage 5 (in time): a stepper on a proxy grid, 3 components, clamped at the grid's true edge."""
+    return Stepper(
+        proxy.shape + (3,),
+        proxy.h,
+        coefficients,
+        dt,
+        scheme=scheme,
+        slopes=slopes,
+        normal=proxy.normal,
+        active=proxy.active,
+        edge=proxy.edge_for(slopes),
+    )
