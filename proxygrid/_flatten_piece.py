@@ -16,7 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ._tolerances import INSIDE_SAMPLES
-from .cut import Cut
+from .cut import Cut, SplitPatch
 from .flatten import flatten
 from .registry import FORCE_KINDS, PROJECTIONS, REGIONS
 from .shapes import inside_any, sample_spheres
@@ -89,8 +89,30 @@ def flatten_piece(
     # piece's vertices outside get (u,v) by carrying their cut edges on (not used to lift)
     if scaled:
         uv = uv * inside_scale(cut.points, fl.faces, uv)
-    lift_uv = cut.split.extend(uv, n)
+    lift_uv = carry_past_cuts(cut.split, uv, n)
     return FlatPiece(lift_uv[:n], lift_uv, fl.faces, cut.points, cut.values(), fl.normal, fl.method)
+
+
+def carry_past_cuts(split: SplitPatch, uv_inside: np.ndarray, n: int) -> np.ndarray:
+    """(n + c, 2): ``uv_inside``, the map of the part inside (NaN on the n vertices outside it),
+    with each outside vertex placed by carrying its cut edges on straight past their cuts (the
+    mean over its edges, weighted by t, so that cuts close to the inside corner, whose
+    continuation magnifies errors, count least). Only an indication of where they are: nothing
+    lifts through them."""
+    uv = np.array(uv_inside, dtype=float, copy=True)
+    if not len(split.t):
+        return uv
+    a, o = split.edges[:, 0], split.edges[:, 1]
+    cut = n + np.arange(len(split.t))
+    guess = uv[a] + (uv[cut] - uv[a]) / split.t[:, None]
+    w = split.t
+    num = np.zeros((n, 2))
+    den = np.zeros(n)
+    np.add.at(num, o, w[:, None] * guess)
+    np.add.at(den, o, w)
+    far = den > 0
+    uv[:n][far] = num[far] / den[far, None]
+    return uv
 
 
 def inside_scale(points: np.ndarray, faces: np.ndarray, uv: np.ndarray, shapes=None) -> float:

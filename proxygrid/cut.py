@@ -54,27 +54,6 @@ class SplitPatch(NamedTuple):
         vals = np.concatenate([np.ones(n), 1.0 - self.t, self.t])
         return sp.csr_matrix((vals, (rows, cols)), shape=(n + c, n))
 
-    def extend(self, uv_inside: np.ndarray, n: int) -> np.ndarray:
-        """(n + c, 2): ``uv_inside``, the map of the part inside (NaN on the n vertices outside it),
-        with each outside vertex placed by carrying its cut edges on straight past their cuts (the
-        mean over its edges, weighted by t, so that cuts close to the inside corner, whose
-        continuation magnifies errors, count least). Only an indication of where they are: nothing
-        lifts through them."""
-        uv = np.array(uv_inside, dtype=float, copy=True)
-        if not len(self.t):
-            return uv
-        a, o = self.edges[:, 0], self.edges[:, 1]
-        cut = n + np.arange(len(self.t))
-        guess = uv[a] + (uv[cut] - uv[a]) / self.t[:, None]
-        w = self.t
-        num = np.zeros((n, 2))
-        den = np.zeros(n)
-        np.add.at(num, o, w[:, None] * guess)
-        np.add.at(den, o, w)
-        far = den > 0
-        uv[:n][far] = num[far] / den[far, None]
-        return uv
-
 
 def split_patch(points: np.ndarray, faces: np.ndarray, inside: np.ndarray, shapes: Sequence[Shape]) -> SplitPatch:
     """Cut the faces that cross the region's edge where their edges leave the shapes, and keep

@@ -84,32 +84,10 @@ def locate_points(points, vertices_uv, faces) -> Location:
     bary = np.zeros((count, 3), dtype=np.float64)
     inside = np.zeros(count, dtype=bool)
 
-    a = verts[tris[:, 0]]
-    e1 = verts[tris[:, 1]] - a
-    e2 = verts[tris[:, 2]] - a
-    den = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-    e3 = e2 - e1
-    longest_sq = np.maximum(
-        np.maximum(e1[:, 0] ** 2 + e1[:, 1] ** 2, e2[:, 0] ** 2 + e2[:, 1] ** 2),
-        e3[:, 0] ** 2 + e3[:, 1] ** 2,
-    )
-    valid = np.flatnonzero(np.abs(den) > DEGENERATE_RTOL * longest_sq)
-    if count == 0 or valid.size == 0:
+    table = _triangle_table(verts, tris)
+    if count == 0 or table is None:
         return Location(face, bary, inside)
-
-    # Per valid triangle: corner a and the rows of the inverse of [e1 e2], so that for a point
-    # x the coordinates on corners 1 and 2 are l1 = c1 . (x - a) and l2 = c2 . (x - a).
-    a, e1, e2 = a[valid], e1[valid], e2[valid]
-    inv = 1.0 / den[valid]
-    coef = np.column_stack(
-        [a, e2[:, 1] * inv, -e2[:, 0] * inv, -e1[:, 1] * inv, e1[:, 0] * inv]
-    )
-    b, c = a + e1, a + e2
-    lo_t = np.minimum(np.minimum(a, b), c)
-    hi_t = np.maximum(np.maximum(a, b), c)
-    pad = BARY_TOL * (hi_t - lo_t).max(axis=1, keepdims=True)  # covers the bary tolerance
-    lo_t -= pad
-    hi_t += pad
+    valid, coef, e1, e2, lo_t, hi_t = table
     # Buckets only where there are points: over the points' box clipped to the triangles'.
     lo = np.maximum(pts.min(axis=0), lo_t.min(axis=0))
     hi = np.minimum(pts.max(axis=0), hi_t.max(axis=0))
@@ -143,6 +121,35 @@ def locate_points(points, vertices_uv, faces) -> Location:
         bary[hit] = _refine(pts[hit], lam[ok], coef[tri], e1[tri], e2[tri])
         inside[hit] = True
     return Location(face, bary, inside)
+
+
+def _triangle_table(verts: np.ndarray, tris: np.ndarray):
+    """For the non-degenerate triangles: their indices, corner a and the rows of the inverse of
+    [e1 e2] (so that for a point x the coordinates on corners 1 and 2 are l1 = c1 . (x - a) and
+    l2 = c2 . (x - a)), e1, e2, and their bounding boxes padded by the bary tolerance; None if
+    every triangle is degenerate."""
+    a = verts[tris[:, 0]]
+    e1 = verts[tris[:, 1]] - a
+    e2 = verts[tris[:, 2]] - a
+    den = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    e3 = e2 - e1
+    longest_sq = np.maximum(
+        np.maximum(e1[:, 0] ** 2 + e1[:, 1] ** 2, e2[:, 0] ** 2 + e2[:, 1] ** 2),
+        e3[:, 0] ** 2 + e3[:, 1] ** 2,
+    )
+    valid = np.flatnonzero(np.abs(den) > DEGENERATE_RTOL * longest_sq)
+    if valid.size == 0:
+        return None
+    a, e1, e2 = a[valid], e1[valid], e2[valid]
+    inv = 1.0 / den[valid]
+    coef = np.column_stack(
+        [a, e2[:, 1] * inv, -e2[:, 0] * inv, -e1[:, 1] * inv, e1[:, 0] * inv]
+    )
+    b, c = a + e1, a + e2
+    lo_t = np.minimum(np.minimum(a, b), c)
+    hi_t = np.maximum(np.maximum(a, b), c)
+    pad = BARY_TOL * (hi_t - lo_t).max(axis=1, keepdims=True)  # covers the bary tolerance
+    return valid, coef, e1, e2, lo_t - pad, hi_t + pad
 
 
 def _refine(pts, lam, coef, e1, e2):
