@@ -4,84 +4,84 @@ Each is relative unless its comment says otherwise. Change one here and it chang
 """
 
 # --------------------------------------------------------------------------- mesh and I/O
-#: Vertices closer than this times the bounding-box diagonal are welded into one.
 WELD_TOLERANCE = 1e-12
-#: Two copies of a welded vertex whose input normals agree to this (per component) share one
-#: recomputed normal on save; copies whose normals differ more (a hard edge) keep their own.
+"""Vertices closer than this times the bounding-box diagonal are welded into one."""
 NORMAL_MATCH_TOLERANCE = 1e-6
+"""Two copies of a welded vertex whose input normals agree to this (per component) share one
+recomputed normal on save; copies whose normals differ more (a hard edge) keep their own."""
 
 # --------------------------------------------------------------------------- select (step 1)
-#: The box region's patch is gathered from the ball around its square, this much wider.
 BOX_BALL_MARGIN = 1.05
-#: Bisection steps for where a chord leaves a capsule (2^-40 of the chord).
+"""The box region's patch is gathered from the ball around its square, this much wider."""
 EXIT_BISECTIONS = 40
+"""Bisection steps for where a chord leaves a capsule (2^-40 of the chord)."""
 
 # --------------------------------------------------------------------------- cut
-#: A cut point is kept at least this fraction of its edge away from the inside corner, so that no
-#: face of the inside part is a sliver of zero area.
 CUT_MIN = 1e-3
-#: Rounds of "leave the shape that holds the point" along an edge, for a union of shapes.
+"""A cut point is kept at least this fraction of its edge away from the inside corner, so that no
+face of the inside part is a sliver of zero area."""
 EXIT_ROUNDS = 4
+"""Rounds of "leave the shape that holds the point" along an edge, for a union of shapes."""
 
 # --------------------------------------------------------------------------- flatten (step 2)
-#: A face is flipped when its signed uv area is <= FLIP_TOL times the mean absolute uv area.
 FLIP_TOL = 1e-10
-#: A face is degenerate in 3D when its area is <= DEGENERATE_TOL times the mean face area: the
-#: conformal energy only keeps its points in line, and it never counts as a fold.
+"""A face is flipped when its signed uv area is <= FLIP_TOL times the mean absolute uv area."""
 DEGENERATE_TOL = 1e-12
-#: u_axis is unusable when its tangent part at the center is shorter than AXIS_TOL times its length.
+"""A face is degenerate in 3D when its area is <= DEGENERATE_TOL times the mean face area: the
+conformal energy only keeps its points in line, and it never counts as a fold."""
 AXIS_TOL = 1e-6
-#: The area-weighted mean normal is unusable (a closed or tube-like patch) when the length of the
-#: summed area vectors is <= NORMAL_TOL times the total area; the fitted plane's normal is used.
+"""u_axis is unusable when its tangent part at the center is shorter than AXIS_TOL times its length."""
 NORMAL_TOL = 1e-6
-#: Boundary-first map: weight, relative to the mean diagonal, that keeps the outer ring's log scale
-#: factors near their per-edge extrapolation while they are fitted to the fluxes of the cut.
+"""The area-weighted mean normal is unusable (a closed or tube-like patch) when the length of the
+summed area vectors is <= NORMAL_TOL times the total area; the fitted plane's normal is used."""
 RING_REG = 1e-2
-#: Boundary-first map: a cut point closer to its inside vertex than this fraction of the edge
-#: counts as this close.
+"""Boundary-first map: weight, relative to the mean diagonal, that keeps the outer ring's log scale
+factors near their per-edge extrapolation while they are fitted to the fluxes of the cut."""
 CUT_TOL = 1e-6
-#: Mean-value embedding: loops whose mean distance from the center is within this relative margin
-#: of the farthest tie for the outer one (the region's edge); the longest of them is taken.
+"""Boundary-first map: a cut point closer to its inside vertex than this fraction of the edge
+counts as this close."""
 OUTER_TIE = 1e-3
-#: Closest point on a patch: faces within this relative margin of the nearest vertex's distance
-#: are examined.
+"""Mean-value embedding: loops whose mean distance from the center is within this relative margin
+of the farthest tie for the outer one (the region's edge); the longest of them is taken."""
 CLOSEST_MARGIN = 1e-9
+"""Closest point on a patch: faces within this relative margin of the nearest vertex's distance
+are examined."""
 
 # --------------------------------------------------------------------------- grid (steps 3 to 5)
-#: Barycentric samples per side of a face that crosses the region's edge, to measure how much of it
-#: lies inside.
 INSIDE_SAMPLES = 8
-#: Relative tolerance (of h) for a lattice vertex sitting on the box's edge to count as inside.
+"""Barycentric samples per side of a face that crosses the region's edge, to measure how much of it
+lies inside."""
 BOX_EDGE_TOL = 1e-9
-#: A node whose rest position lies within this relative distance of a sphere's surface counts as on
-#: it, so that round-off (which differs between projections) never decides whether it is active.
+"""Relative tolerance (of h) for a lattice vertex sitting on the box's edge to count as inside."""
 SPHERE_EDGE_TOL = 1e-9
-#: A grid with spacing h covers the half-width W with ceil(W / h - GRID_FIT_TOL) steps, so that a
-#: half-width that is a whole number of steps up to round-off gets no extra node.
+"""A node whose rest position lies within this relative distance of a sphere's surface counts as on
+it, so that round-off (which differs between projections) never decides whether it is active."""
 GRID_FIT_TOL = 1e-9
-#: The smallest true-edge fraction handed to the solver (a node on the region's edge).
+"""A grid with spacing h covers the half-width W with ceil(W / h - GRID_FIT_TOL) steps, so that a
+half-width that is a whole number of steps up to round-off gets no extra node."""
 EDGE_FRACTION_MIN = 1e-12
-#: A (u,v) step that leaves the patch is lifted this fraction short of its border crossing, so the
-#: point lifted lies on the patch.
+"""The smallest true-edge fraction handed to the solver (a node on the region's edge)."""
 BORDER_BACKOFF = 1e-9
-#: Segments and border edges are paired when their midpoints are this relatively closer than the
-#: sum of their half lengths (a KD-tree margin for round-off).
+"""A (u,v) step that leaves the patch is lifted this fraction short of its border crossing, so the
+point lifted lies on the patch."""
 PAIR_MARGIN = 1e-9
+"""Segments and border edges are paired when their midpoints are this relatively closer than the
+sum of their half lengths (a KD-tree margin for round-off)."""
 
 # --------------------------------------------------------------------------- scenes in time
-#: With no load and no slope, a grid whose displacement and motion over a frame are below this
-#: fraction of the run's peak displacement is put back exactly at rest.
 REST_TOL = 1e-9
-#: An earlier sphere stays in a moving force's region while it holds a vertex displaced (or moving
-#: over a frame) by more than this fraction of the run's peak; a vertex left outside the region
-#: below it is put back at rest (well under the 1e-6 of the peak that "back at rest" asks for).
+"""With no load and no slope, a grid whose displacement and motion over a frame are below this
+fraction of the run's peak displacement is put back exactly at rest."""
 WAKE_TOL = 1e-7
-#: A held load has settled when the state is within this fraction of the static solution's peak of
-#: that solution (and moves less than that over a frame); it is then set to the static solution.
+"""An earlier sphere stays in a moving force's region while it holds a vertex displaced (or moving
+over a frame) by more than this fraction of the run's peak; a vertex left outside the region
+below it is put back at rest (well under the 1e-6 of the peak that "back at rest" asks for)."""
 SETTLE_TOL = 1e-6
-#: A frame interval over dt that is a whole number up to this relative round-off counts as whole.
+"""A held load has settled when the state is within this fraction of the static solution's peak of
+that solution (and moves less than that over a frame); it is then set to the static solution."""
 SUBSTEP_ROUNDOFF = 1e-12
+"""A frame interval over dt that is a whole number up to this relative round-off counts as whole."""
 
 # --------------------------------------------------------------------------- arithmetic guards
-#: A floor for lengths and areas that divide, so a degenerate element gives a finite value.
 TINY = 1e-300
+"""A floor for lengths and areas that divide, so a degenerate element gives a finite value."""
