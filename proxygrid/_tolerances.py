@@ -85,3 +85,14 @@ SUBSTEP_ROUNDOFF = 1e-12
 # --------------------------------------------------------------------------- arithmetic guards
 #: A floor for lengths and areas that divide, so a degenerate element gives a finite value.
 TINY = 1e-300
+
+# --------------------------------------------------------------------------- render
+#: The framed bounds' diagonal is at least this (absolute), so an empty or one-point mesh frames.
+FRAME_SCALE_FLOOR = 1e-12
+#: A segment force shorter than this times the radius is drawn as a sphere, not a capsule.
+CAPSULE_LENGTH_TOL = 1e-12
+#: The radius (absolute) of the placeholder sphere an overlay actor is made with before its shape.
+PLACEHOLDER_RADIUS = 1e-9
+#: An explicit camera's up vector is along the line of sight when the length of its cross product
+#: with the view vector is <= UP_SIGHT_TOL times the product of their lengths.
+UP_SIGHT_TOL = 1e-9

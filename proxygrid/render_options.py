@@ -1,8 +1,8 @@
 """The options of an off-screen render, checked without loading pyvista or vtk.
 
 The command line and the scene files check render options here before any work is done;
-`proxygrid.render` (which loads pyvista) draws with them. Colors are checked by `proxygrid.render`
-(it needs pyvista's color table).
+`proxygrid.render.render_frames` draws with them. Colors are checked by
+`proxygrid.render.check_options` (it needs pyvista's color table).
 """
 
 from __future__ import annotations
@@ -10,9 +10,10 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass, fields, replace
-from typing import Any
+from typing import Any, Literal
 
 from ._errors import ProxygridError
+from ._tolerances import UP_SIGHT_TOL
 
 __all__ = ["CAMERAS", "OVERLAYS", "SPHERE_STYLES", "VIEWS", "RenderOptions", "parse_camera", "parse_size"]
 
@@ -30,12 +31,39 @@ VIEWS: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] 
 CAMERAS = ("auto", *VIEWS)
 #: The overlays that can be drawn.
 OVERLAYS = ("spheres", "arrow", "grid")
+#: How the force and deformation spheres are drawn.
 SPHERE_STYLES = ("wire", "translucent")
+#: The largest picture side, pixels.
+MAX_SIDE = 8192
 
 
 @dataclass(frozen=True)
 class RenderOptions:
-    """How frames look; the keywords of `proxygrid.render.render_frames` of the same names."""
+    """How frames look: the ``options`` of `proxygrid.render.render_frames`.
+
+    Made as given; `checked` (or `proxygrid.render.check_options`, which also checks the colors)
+    checks and normalizes them.
+
+    Attributes
+    ----------
+    size : (width, height)
+        Pixels (default 1280 x 720).
+    background, cmap : str
+        Background color and colormap (any matplotlib colormap name).
+    clim : (low, high), optional
+        Displacement color range (default 0 to the largest displacement of the sequence).
+    camera : str or (position, focal point, up)
+        "auto" (default: from the side the forces push from, 50 degrees off their mean direction,
+        y up where it can be), a named view (`VIEWS`), both framed on the bounds of every frame, or
+        an explicit camera; fixed over the whole sequence.
+    overlays : subset of OVERLAYS
+        The force locator: deformation and force spheres, the force arrow; "grid" the proxy grids
+        as solved. () for none.
+    sphere_style : {"wire", "translucent"}
+    smooth_shading, show_edges, scalar_bar, frame_label : bool
+    anti_aliasing : bool
+        Supersampled edge smoothing (default off: it costs several times the render on software GL).
+    """
 
     size: tuple[int, int] = (1280, 720)
     background: str = "white"
@@ -43,7 +71,7 @@ class RenderOptions:
     clim: tuple[float, float] | None = None
     camera: Any = "auto"  # a name in CAMERAS or (position, focal point, up)
     overlays: tuple[str, ...] = ("spheres", "arrow")
-    sphere_style: str = "wire"
+    sphere_style: Literal["wire", "translucent"] = "wire"
     smooth_shading: bool = True
     show_edges: bool = False
     scalar_bar: bool = True
@@ -67,12 +95,15 @@ class RenderOptions:
 
 
 def check_choice(name: str, value: Any, choices: tuple[str, ...]) -> str:
+    """One of ``choices``: "name=value: expected one of a, b" (the choices listed as words, as the
+    command line and the scene files word them, where `proxygrid._validate.choice` shows a tuple)."""
     if value not in choices:
         raise ProxygridError(f"{name}={value!r}: expected one of {', '.join(choices)}")
     return value
 
 
 def check_size(size: Any) -> tuple[int, int]:
+    """(width, height), two positive integers up to MAX_SIDE."""
     try:
         width, height = size
         ok = all(isinstance(x, int) and not isinstance(x, bool) and x > 0 for x in (width, height))
@@ -80,12 +111,13 @@ def check_size(size: Any) -> tuple[int, int]:
         ok = False
     if not ok:
         raise ProxygridError(f"size={size!r}: expected two positive integers (width, height)")
-    if width > 8192 or height > 8192:
-        raise ProxygridError(f"size={size!r}: at most 8192 pixels a side")
+    if width > MAX_SIDE or height > MAX_SIDE:
+        raise ProxygridError(f"size={size!r}: at most {MAX_SIDE} pixels a side")
     return int(width), int(height)
 
 
 def check_clim(clim: Any) -> tuple[float, float] | None:
+    """None, or (low, high) finite floats with low < high."""
     if clim is None:
         return None
     try:
@@ -118,12 +150,13 @@ def check_camera(camera: Any) -> Any:
     if not any(up):
         raise ProxygridError(f"camera={camera!r}: the up vector is zero")
     cross = (view[1] * up[2] - view[2] * up[1], view[2] * up[0] - view[0] * up[2], view[0] * up[1] - view[1] * up[0])
-    if math.hypot(*cross) <= 1e-9 * math.hypot(*view) * math.hypot(*up):
+    if math.hypot(*cross) <= UP_SIGHT_TOL * math.hypot(*view) * math.hypot(*up):
         raise ProxygridError(f"camera={camera!r}: the up vector is along the line of sight")
     return pos, focal, up
 
 
 def check_overlays(overlays: Any) -> tuple[str, ...]:
+    """Names in OVERLAYS (one name alone too), each once, in the order given."""
     if isinstance(overlays, str):
         overlays = [overlays]
     overlays = tuple(overlays)
