@@ -649,8 +649,8 @@ def _render(job: _Job, scene: Any, held: _HeldFrames, images: list[Path], record
 
     try:
         try:
-            result = render.render_frames(held, job.out, scene=scene, paths=images, overwrite=job.overwrite,
-                                          on_frame=on_frame, **job.render.keywords())
+            result = render.render_frames(held, job.out, scene=scene, options=job.render, paths=images,
+                                          overwrite=job.overwrite, on_frame=on_frame)
         finally:
             if bar is not None:
                 bar.close()

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 from typing import Any, Literal
 
 from ._errors import ProxygridError
@@ -88,10 +88,6 @@ class RenderOptions:
             overlays=check_overlays(self.overlays),
             sphere_style=check_choice("sphere_style", self.sphere_style, SPHERE_STYLES),
         )
-
-    def keywords(self) -> dict[str, Any]:
-        """The options as keywords of `render_frames`."""
-        return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
 def check_choice(name: str, value: Any, choices: tuple[str, ...]) -> str:

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from proxygrid import Force, Material, ProxygridError, Scene
+from proxygrid.render_options import RenderOptions
 
 render = pytest.importorskip("proxygrid.render")
 PIL = pytest.importorskip("PIL.Image")
@@ -23,6 +24,11 @@ CAMERA = ((0.0, -1.6, 3.2), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0))
 CENTER = np.array([0.35, 0.15, 0.0])
 RADIUS = 0.45
 PLAIN = {"size": (W, H), "camera": CAMERA, "scalar_bar": False, "frame_label": False}
+
+
+def plain(**looks):
+    """The RenderOptions of PLAIN, and ``looks``."""
+    return RenderOptions(**PLAIN, **looks)
 
 
 def sheet(n=31):
@@ -73,7 +79,8 @@ def frames():
 
 def test_an_image_is_not_blank(tmp_path, frames):
     scene, (rest, _) = frames
-    summary = render.render_frames([rest], tmp_path, scene=scene, size=(W, H))  # auto camera, bar and label
+    # auto camera, bar and label
+    summary = render.render_frames([rest], tmp_path, scene=scene, options=RenderOptions(size=(W, H)))
     img = image(summary.files[0])
     assert img.shape == (H, W, 3)
     assert img.std() > 20
@@ -87,7 +94,7 @@ def test_an_image_is_not_blank(tmp_path, frames):
 
 def test_pixels_change_near_the_force_and_not_far_from_it(tmp_path, frames):
     scene, pair = frames
-    summary = render.render_frames(pair, tmp_path, scene=scene, overlays=(), **PLAIN)
+    summary = render.render_frames(pair, tmp_path, scene=scene, options=plain(overlays=()))
     rest, deformed = (image(f) for f in summary.files)
     changed = np.abs(deformed - rest).sum(axis=2) > CHANGED
     center = project(CENTER)
@@ -100,9 +107,9 @@ def test_pixels_change_near_the_force_and_not_far_from_it(tmp_path, frames):
 
 def test_the_overlays_show_where_the_force_is(tmp_path, frames):
     scene, (_, deformed) = frames
-    off = image(render.render_frames([deformed], tmp_path / "off", scene=scene, overlays=(), **PLAIN).files[0])
-    on = image(render.render_frames([deformed], tmp_path / "on", scene=scene, overlays=("spheres", "arrow"),
-                                    **PLAIN).files[0])
+    off = image(render.render_frames([deformed], tmp_path / "off", scene=scene, options=plain(overlays=())).files[0])
+    on = image(render.render_frames([deformed], tmp_path / "on", scene=scene,
+                                    options=plain(overlays=("spheres", "arrow"))).files[0])
     diff = np.abs(on - off).sum(axis=2) > CHANGED
     center = project(CENTER)
     r_px = np.hypot(*np.subtract(project(CENTER + [RADIUS, 0, 0]), center))
@@ -122,14 +129,15 @@ def test_the_overlays_show_where_the_force_is(tmp_path, frames):
 def test_the_camera_does_not_move(tmp_path):
     still = Scene(sheet(), forces=[])
     # every frame rendered anew: the pictures are identical, bit for bit
-    summary = render.render_frames(still, tmp_path / "a", first=1, last=4, size=(W, H), frame_label=False,
-                                   copy_unchanged=False)
+    summary = render.render_frames(still, tmp_path / "a", first=1, last=4,
+                                   options=RenderOptions(size=(W, H), frame_label=False), copy_unchanged=False)
     assert summary.rendered == 4
     first = image(summary.files[0])
     assert all(np.array_equal(image(f), first) for f in summary.files[1:])
     # the same scene with copies: the later frames are copies of the first (and counted as such)
     frames = list(still.frames(1, 4))
-    summary = render.render_frames(frames, tmp_path / "b", scene=still, size=(W, H), frame_label=False)
+    summary = render.render_frames(frames, tmp_path / "b", scene=still,
+                                   options=RenderOptions(size=(W, H), frame_label=False))
     assert (summary.rendered, summary.copied) == (1, 3)
     assert summary.status == ["rendered", "copied", "copied", "copied"]
     assert [f.stats["render"] for f in frames] == summary.status
@@ -140,7 +148,7 @@ def test_the_camera_does_not_move(tmp_path):
 def test_an_unchanged_frame_is_copied_with_its_own_frame_number(tmp_path):
     held = Scene(sheet(), forces=[Force(center=CENTER, direction=[0, 0, -1], magnitude=0.0, force_radius=0.15,
                                         deform_radius=RADIUS)])
-    summary = render.render_frames(held, tmp_path, first=1, last=3, size=(W, H))
+    summary = render.render_frames(held, tmp_path, first=1, last=3, options=RenderOptions(size=(W, H)))
     assert (summary.rendered, summary.copied) == (1, 2)
     a, b = image(summary.files[0]), image(summary.files[1])
     differs = np.abs(a - b).sum(axis=2) > 0
@@ -163,7 +171,7 @@ def test_an_unchanged_frame_is_copied_with_its_own_frame_number(tmp_path):
 def test_bad_options_are_a_clear_error(tmp_path, options, starts):
     still = Scene(sheet(5), forces=[])
     with pytest.raises(ProxygridError) as info:
-        render.render_frames(still, tmp_path, first=1, last=1, **options)
+        render.render_frames(still, tmp_path, first=1, last=1, options=RenderOptions(**options))
     assert str(info.value).startswith(starts), str(info.value)
     assert list(tmp_path.iterdir()) == []
 
@@ -172,7 +180,7 @@ def test_an_existing_image_is_kept_without_overwrite(tmp_path):
     still = Scene(sheet(5), forces=[])
     (tmp_path / "mesh.0002.png").write_bytes(b"keep")
     with pytest.raises(ProxygridError, match="mesh.0002.png: exists"):
-        render.render_frames(still, tmp_path, first=1, last=2, name="mesh", size=(64, 48))
+        render.render_frames(still, tmp_path, first=1, last=2, name="mesh", options=RenderOptions(size=(64, 48)))
     assert (tmp_path / "mesh.0002.png").read_bytes() == b"keep" and not (tmp_path / "mesh.0001.png").exists()
 
 
@@ -200,9 +208,9 @@ def segment_px_distance(a_px, b_px, shape):
 def test_a_line_force_is_drawn_as_its_capsules_along_the_segment(tmp_path, style):
     scene = line_scene()
     deformed = list(scene.frames(1, 4))[-1]
-    off = image(render.render_frames([deformed], tmp_path / "off", scene=scene, overlays=(), **PLAIN).files[0])
-    on = image(render.render_frames([deformed], tmp_path / "on", scene=scene, overlays=("spheres",),
-                                    sphere_style=style, **PLAIN).files[0])
+    off = image(render.render_frames([deformed], tmp_path / "off", scene=scene, options=plain(overlays=())).files[0])
+    on = image(render.render_frames([deformed], tmp_path / "on", scene=scene,
+                                    options=plain(overlays=("spheres",), sphere_style=style)).files[0])
     diff = np.abs(on - off).sum(axis=2) > CHANGED
     a_px, b_px = project(LINE_A), project(LINE_B)
     r_px = np.hypot(*np.subtract(project(LINE_A + [LINE_R, 0, 0]), a_px))
@@ -223,9 +231,9 @@ def test_a_line_force_is_drawn_as_its_capsules_along_the_segment(tmp_path, style
 def test_a_line_force_arrow_stands_at_the_segment_midpoint(tmp_path):
     scene = line_scene()
     deformed = list(scene.frames(1, 4))[-1]
-    off = image(render.render_frames([deformed], tmp_path / "off", scene=scene, overlays=(), **PLAIN).files[0])
-    on = image(render.render_frames([deformed], tmp_path / "on", scene=scene, overlays=("arrow",),
-                                    **PLAIN).files[0])
+    off = image(render.render_frames([deformed], tmp_path / "off", scene=scene, options=plain(overlays=())).files[0])
+    on = image(render.render_frames([deformed], tmp_path / "on", scene=scene,
+                                    options=plain(overlays=("arrow",))).files[0])
     diff = np.abs(on - off).sum(axis=2) > CHANGED
     mid = (LINE_A + LINE_B) / 2
     rows, cols = np.nonzero(diff)
@@ -239,16 +247,17 @@ def test_a_line_force_arrow_stands_at_the_segment_midpoint(tmp_path):
 def test_radial_arrows_stand_on_the_normal_out_for_a_push_in_for_a_suck():
     import trimesh
     from proxygrid.prepared import prepared
+    from proxygrid.render_overlays import Surface, radial_spots
 
     ball = trimesh.creation.icosphere(subdivisions=3)
     s = Scene((np.asarray(ball.vertices), np.asarray(ball.faces)), forces=[])
     prep = prepared(s.mesh)
-    surface = render._Surface(prep.vertices, prep.faces, prep.incidence.astype(float), prep.tree)
+    surface = Surface(prep.vertices, prep.faces, prep.incidence.astype(float), prep.tree)
     normals = surface.normals()
     top = prep.vertices[np.argmax(prep.vertices[:, 2])]
     for magnitude in (1.0, -1.0):
         state = Force(top, None, magnitude, 0.3, 0.6, kind="radial").at(1)
-        starts, directions, length = render._radial_spots(state, surface, prep.vertices, normals)
+        starts, directions, length = radial_spots(state, surface, prep.vertices, normals)
         assert len(starts) >= 5 and length > 0
         radial = starts / np.linalg.norm(starts, axis=1, keepdims=True)
         # along the surface's normal (the ball's radius), pointing out for a push and in for a suck
@@ -266,9 +275,9 @@ def test_radial_arrows_are_drawn_above_the_center(tmp_path):
     radial = Force(CENTER, None, -60.0, 0.15, RADIUS, kind="radial")
     scene = Scene(sheet(), material=Material(density=1.0, damping=4.0), forces=[radial], resolution=17)
     deformed = list(scene.frames(1, 4))[-1]
-    off = image(render.render_frames([deformed], tmp_path / "off", scene=scene, overlays=(), **PLAIN).files[0])
-    on = image(render.render_frames([deformed], tmp_path / "on", scene=scene, overlays=("arrow",),
-                                    **PLAIN).files[0])
+    off = image(render.render_frames([deformed], tmp_path / "off", scene=scene, options=plain(overlays=())).files[0])
+    on = image(render.render_frames([deformed], tmp_path / "on", scene=scene,
+                                    options=plain(overlays=("arrow",))).files[0])
     diff = np.abs(on - off).sum(axis=2) > CHANGED
     center = project(CENTER)
     up = project(CENTER + [0, 0, 0.6 * RADIUS])
@@ -280,19 +289,21 @@ def test_radial_arrows_are_drawn_above_the_center(tmp_path):
 
 @pytest.mark.parametrize("kind", ["line", "radial"])
 def test_overlays_of_a_moving_force_are_updated_in_place(tmp_path, monkeypatch, kind):
+    import pyvista as pv
+
     moving = {1: [-0.4, 0.0, 0.0], 4: [0.2, 0.0, 0.0]}
     end = {1: [-0.2, 0.2, 0.0], 4: [0.4, 0.2, 0.0]} if kind == "line" else None
     force = Force(moving, None if kind == "radial" else [0, 0, -1], 60.0, 0.1, 0.3, kind=kind, end=end)
     scene = Scene(sheet(), material=Material(density=1.0, damping=4.0), forces=[force], resolution=17)
     added = []
-    original = render.pv.Plotter.add_mesh
+    original = pv.Plotter.add_mesh
 
     def counting(self, mesh, *args, **kwargs):
         added.append(kwargs.get("name"))
         return original(self, mesh, *args, **kwargs)
 
-    monkeypatch.setattr(render.pv.Plotter, "add_mesh", counting)
-    summary = render.render_frames(scene, tmp_path, first=1, last=4, **PLAIN)
+    monkeypatch.setattr(pv.Plotter, "add_mesh", counting)
+    summary = render.render_frames(scene, tmp_path, first=1, last=4, options=plain())
     assert summary.rendered == 4
     assert len(added) == 4, added  # the mesh; two capsules (or spheres) and the arrow(s), made once
 
