@@ -308,6 +308,28 @@ def test_overlays_of_a_moving_force_are_updated_in_place(tmp_path, monkeypatch, 
     assert len(added) == 4, added  # the mesh; two capsules (or spheres) and the arrow(s), made once
 
 
+def test_importing_render_loads_no_render_library_and_changes_nothing(tmp_path):
+    code = textwrap.dedent(f"""
+        import json, os, sys
+        import numpy as np
+        before = dict(os.environ)
+        import proxygrid.render
+        heavy = sorted({{m.split(".")[0] for m in sys.modules}} & {{"pyvista", "vtk", "vtkmodules", "imageio"}})
+        from proxygrid import Scene
+        from proxygrid.render_options import RenderOptions
+        v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], dtype=float)
+        summary = proxygrid.render.render_frames(Scene((v, np.array([[0, 1, 2]])), forces=[]), {str(tmp_path)!r},
+                                                 first=1, last=1, options=RenderOptions(size=(32, 24)))
+        import pyvista
+        print(json.dumps([heavy, dict(os.environ) == before, pyvista.OFF_SCREEN, summary.rendered]))
+    """)
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "VTK_DEFAULT_OPENGL_WINDOW")}
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env)
+    assert result.returncode == 0, result.stderr
+    assert result.stderr == ""  # no display, and no warning about one
+    assert json.loads(result.stdout.splitlines()[-1]) == [[], True, False, 1]
+
+
 # ---------------------------------------------------------------------------------------------- CLI
 
 
