@@ -125,3 +125,13 @@ def first_unfit_force(kinds, region: str) -> int | None:
         if FORCE_KINDS[kind].needs_end:
             return i
     return None
+
+
+def frame_range(first: int, last: int, name: str = "frames") -> tuple[int, int]:
+    """(first, last), both included: last not before first, and first >= 0 (frame numbers name the
+    output files); else "name: problem"."""
+    if last < first:
+        raise ProxygridError(f"{name}: the last frame {last} comes before the first {first}")
+    if first < 0:
+        raise ProxygridError(f"{name}: frame numbers name the output files and must be >= 0, got {first}")
+    return first, last
