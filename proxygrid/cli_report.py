@@ -1,0 +1,137 @@
+"""What a command says about its run: the progress bar, the stats records, the summary and the JSON.
+
+A frame's stats and a run's summary (dicts, or the records of `proxygrid.stats`) are read in
+`record` only, by item access.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+from dataclasses import fields
+from pathlib import Path
+from typing import Any
+
+from .cli_options import CommandError
+from .stats import FrameStats, RunSummary
+
+#: Runs of at least this many frames show a progress bar (on a terminal, without --quiet).
+PROGRESS_MIN_FRAMES = 5
+#: The keys of a frame's stats and of a run's summary, in the order they are reported.
+FRAME_KEYS = tuple(f.name for f in fields(FrameStats))
+SUMMARY_KEYS = tuple(f.name for f in fields(RunSummary))
+#: The counts a frame and a run report.
+COUNTS = ("solves", "factorizations", "substeps")
+
+
+def progress(total: int, quiet: bool, desc: str) -> Any:
+    """A tqdm bar on stderr, or None (quiet, few frames, or not a terminal)."""
+    enabled = not quiet and total >= PROGRESS_MIN_FRAMES and sys.stderr.isatty()
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="frame", desc=desc, file=sys.stderr, dynamic_ncols=True, leave=False)
+
+
+def record(stats: Any, keys: tuple[str, ...]) -> dict[str, Any]:
+    """The values under ``keys`` that a frame's stats or a run's summary holds, as a plain dict.
+
+    Parameters
+    ----------
+    stats : dict or proxygrid.stats.FrameStats or proxygrid.stats.RunSummary
+    keys : tuple of str
+
+    Returns
+    -------
+    dict
+        Unset values (None) of keys that are not always there (``render``) are left out.
+    """
+    out = {key: stats[key] for key in keys if key in stats}
+    if out.get("render", "") is None:
+        del out["render"]
+    return out
+
+
+def frame_record(stats: Any) -> dict[str, Any]:
+    """A frame's stats for JSON: the proxy grids in use become their shape, spacing, active nodes."""
+    out = record(stats, FRAME_KEYS)
+    if "grids" in out:
+        out["grids"] = [
+            {"shape": [int(x) for x in getattr(g, "shape", ())], "spacing": float(getattr(g, "h", math.nan)),
+             "active": int(g.active.sum()) if hasattr(g, "active") else None, "projection": getattr(g, "method", None)}
+            for g in out["grids"]
+        ]
+    return out
+
+
+def run_record(summary: Any, static_frame: dict[str, Any] | None, writing: float, wall: float) -> dict[str, Any]:
+    """The run's totals, writing and wall time.
+
+    Parameters
+    ----------
+    summary : dict or RunSummary
+        ``Scene.summary()``; unused for a static deformation.
+    static_frame : dict or None
+        A static deformation's one frame record (its totals are the run's).
+    writing, wall : float
+        Seconds.
+    """
+    if static_frame is not None:
+        reason = static_frame.get("skipped")
+        out = {key: static_frame.get(key, 0) for key in COUNTS}
+        out.update(frames=1, skipped={reason: 1} if reason else {}, time=dict(static_frame.get("time", {})))
+    else:
+        out = record(summary, SUMMARY_KEYS)
+    out["time"] = {**dict(out.get("time", {})), "writing": writing}
+    out["wall"] = wall
+    return out
+
+
+def _files_of(targets: list[Path], suffix: str) -> str:
+    names = [t.with_suffix("." + suffix).name for t in targets]
+    return names[0] if len(names) == 1 else f"{names[0]} ... {names[-1]}"
+
+
+def summary_text(out: Path, targets: list[Path], summary: dict[str, Any]) -> str:
+    """The lines printed after a run: files, frames skipped, counts, images, seconds by stage."""
+    files = targets[0].name if len(targets) == 1 else f"{targets[0].name} ... {targets[-1].name}"
+    count = len(targets)
+    lines = [f"wrote {count} {'frame' if count == 1 else 'frames'} to {out}{os.sep} ({files})"]
+    skipped = summary.get("skipped") or {}
+    n_skipped = sum(int(v) for v in skipped.values()) if isinstance(skipped, dict) else int(skipped or 0)
+    reasons = ", ".join(f"{v} {k}" for k, v in skipped.items()) if isinstance(skipped, dict) else ""
+    lines.append(
+        f"  frames {summary.get('frames', count)}: {n_skipped} needed no solve" + (f" ({reasons})" if reasons else "")
+    )
+    lines.append("  " + ", ".join(f"{key} {summary.get(key, 0)}" for key in COUNTS))
+    render = summary.get("render")
+    if render is not None:
+        movie = f"; movie {render['movie']}" if render["movie"] else ""
+        lines.append(f"  images {render['images']} ({_files_of(targets, 'png')}): {render['rendered']} rendered, "
+                     f"{render['copied']} copied (unchanged){movie}")
+    stages = ", ".join(f"{k} {float(v):.2f}" for k, v in summary["time"].items())
+    lines.append(f"  time {summary['wall']:.2f} s: {stages}")
+    return "\n".join(lines)
+
+
+def _plain(value: Any) -> Any:
+    """json's default: numpy scalars and arrays, paths."""
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"not JSON serializable: {type(value).__name__}")
+
+
+def write_json(path: Path, report: dict[str, Any]) -> None:
+    """Write ``report`` to ``path`` atomically, as indented JSON."""
+    from .meshio import _write_atomic
+
+    text = json.dumps(report, indent=2, default=_plain, allow_nan=False) + "\n"
+    try:
+        _write_atomic(path, lambda fh: fh.write(text.encode("utf-8")))
+    except OSError as err:
+        raise CommandError(f"{path}: cannot write: {err.strerror or err}") from None
