@@ -7,7 +7,6 @@ A frame's stats and a run's summary (dicts, or the records of `proxygrid.stats`)
 from __future__ import annotations
 
 import json
-import math
 import os
 import sys
 from dataclasses import fields
@@ -59,12 +58,14 @@ def frame_record(stats: Any) -> dict[str, Any]:
     """A frame's stats for JSON: the proxy grids in use become their shape, spacing, active nodes."""
     out = record(stats, FRAME_KEYS)
     if "grids" in out:
-        out["grids"] = [
-            {"shape": [int(x) for x in getattr(g, "shape", ())], "spacing": float(getattr(g, "h", math.nan)),
-             "active": int(g.active.sum()) if hasattr(g, "active") else None, "projection": getattr(g, "method", None)}
-            for g in out["grids"]
-        ]
+        out["grids"] = [_grid_record(g) for g in out["grids"]]
     return out
+
+
+def _grid_record(grid: Any) -> dict[str, Any]:
+    """A proxy grid for JSON: its shape, spacing, number of active nodes and projection."""
+    return {"shape": [int(x) for x in grid.shape], "spacing": float(grid.h), "active": int(grid.active.sum()),
+            "projection": grid.method}
 
 
 def run_record(summary: Any, static_frame: dict[str, Any] | None, writing: float, wall: float) -> dict[str, Any]:

@@ -52,8 +52,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+from . import _validate
 from ._errors import ProxygridError, SceneError
-from .model import KINDS, MATERIAL_FIELDS, Force, Material
+from .model import MATERIAL_FIELDS, Force, Material
+from .registry import DEFAULT_FORCE_KIND, DEFAULT_REGION, FORCE_KINDS, REGIONS, kinds_with, projection_names
 
 __all__ = ["FORMATS", "Output", "SceneFile", "SceneSpec", "load_scene", "read_scene_file"]
 
@@ -65,6 +67,8 @@ FORCE_KEYS = ("center", "direction", "magnitude", "force_radius", "deform_radius
 #: The [[force]] keys every force needs (``direction`` too, but for a radial force; ``end`` for a line force).
 FORCE_REQUIRED = ("center", "magnitude", "force_radius", "deform_radius")
 GRID_KEYS = ("resolution", "spacing", "projection", "region", "u_axis")
+#: The [grid] keys that name a choice, and the names they take.
+GRID_CHOICES = {"projection": projection_names(), "region": tuple(REGIONS)}
 OUTPUT_KEYS = ("dir", "format")
 RENDER_KEYS = ("view", "position", "focal_point", "up", "size", "background", "cmap", "clim", "overlays",
                "sphere_style", "smooth_shading", "show_edges", "scalar_bar", "frame_label", "anti_aliasing")
@@ -280,6 +284,13 @@ class _Reader:
             raise self.fail(key, f"expected a string, got {_type_name(value)}")
         return value
 
+    def choice(self, key: str, value: str, names: tuple[str, ...]) -> str:
+        """One of ``names``: 'key='value': expected one of (...)'."""
+        try:
+            return _validate.choice(key, value, names, SceneError)
+        except SceneError as err:
+            raise SceneError(f"{self.label}: {err}") from None
+
     def vector(self, key: str, value: Any) -> list[float]:
         if not isinstance(value, list):
             raise self.fail(key, f"expected a 3-vector [x, y, z], got {_type_name(value)}")
@@ -340,17 +351,14 @@ class _Reader:
             options["resolution"] = self.integer("grid.resolution", grid["resolution"])
         if "spacing" in grid:
             options["spacing"] = self.number("grid.spacing", grid["spacing"])
-        for key in ("projection", "region"):
+        for key, names in GRID_CHOICES.items():
             if key in grid:
-                options[key] = self.string(f"grid.{key}", grid[key])
+                options[key] = self.choice(f"grid.{key}", self.string(f"grid.{key}", grid[key]), names)
         if "u_axis" in grid:
             options["u_axis"] = self.vector("grid.u_axis", grid["u_axis"])
 
         forces = self.forces(doc.get("force", []))
-        lines = [k for k, f in enumerate(forces, start=1) if f.kind == "line"]
-        if options.get("region") == "box" and lines:
-            raise self.fail("grid.region", f"'box' is the thesis's square around a point; force[{lines[0]}] is a "
-                                           "line force and needs region = \"sphere\"")
+        self.check_region(options.get("region", DEFAULT_REGION), forces)
         return SceneSpec(
             path=self.path,
             mesh=mesh,
@@ -361,6 +369,14 @@ class _Reader:
             output=self.output(self.table(doc, "output")),
             render=self.render(self.table(doc, "render")),
         )
+
+    def check_region(self, region: str, forces: list[Force]) -> None:
+        """Every force's kind fits the region (a force along a segment needs a round region)."""
+        unfit = _validate.first_unfit_force([f.kind for f in forces], region)
+        if unfit is not None:
+            fit = " or ".join(f'region = "{name}"' for name, r in REGIONS.items() if r.segments)
+            raise self.fail("grid.region", f"{region!r} is the thesis's square around a point; force[{unfit + 1}] "
+                                           f"is a {forces[unfit].kind} force and needs {fit}")
 
     def material(self, table: dict[str, Any]) -> Material:
         self.check_keys("material", table, MATERIAL_FIELDS)
@@ -379,18 +395,10 @@ class _Reader:
         for k, table in enumerate(value, start=1):
             where = f"force[{k}]"
             self.check_keys(where, table, FORCE_KEYS)
-            kind = self.string(f"{where}.kind", table.get("kind", "sphere"))
-            if kind not in KINDS:
-                raise self.fail(f"{where}.kind", f"expected one of {', '.join(KINDS)}, got {kind!r}")
-            needed = [*FORCE_REQUIRED[:1], *(() if kind == "radial" else ("direction",)), *FORCE_REQUIRED[1:]]
-            missing = [key for key in needed if key not in table]
-            if missing:
-                raise self.fail(where, f"missing {', '.join(missing)}")
-            if kind == "line" and "end" not in table:
-                raise self.fail(f"{where}.end", "missing: a line force needs its second point, end = [x, y, z]")
-            if kind != "line" and "end" in table:
-                raise self.fail(f"{where}.end", f"only a line force has an end (this force's kind is {kind!r}); "
-                                                'set kind = "line"')
+            kind = self.string(f"{where}.kind", table.get("kind", DEFAULT_FORCE_KIND))
+            if kind not in FORCE_KINDS:
+                raise self.fail(f"{where}.kind", f"expected one of {', '.join(FORCE_KINDS)}, got {kind!r}")
+            self.check_force_keys(where, table, kind)
             values: dict[str, Any] = {
                 key: self.keyframed(f"{where}.{key}", table[key], vector=key in ("center", "direction", "end"))
                 for key in FORCE_KEYS if key in table and key != "kind"
@@ -403,16 +411,31 @@ class _Reader:
                 raise SceneError(f"{self.label}: {_one_line(err).replace('force.', where + '.', 1)}") from None
         return forces
 
+    def check_force_keys(self, where: str, table: dict[str, Any], kind: str) -> None:
+        """The keys a force of this kind needs (direction unless it follows the normal, end for a
+        segment) are there, and end only where it belongs."""
+        what = FORCE_KINDS[kind]
+        needed = [*FORCE_REQUIRED[:1], *(("direction",) if what.uses_direction else ()), *FORCE_REQUIRED[1:]]
+        missing = [key for key in needed if key not in table]
+        if missing:
+            raise self.fail(where, f"missing {', '.join(missing)}")
+        if what.needs_end and "end" not in table:
+            raise self.fail(f"{where}.end", f"missing: a {kind} force needs its second point, end = [x, y, z]")
+        if not what.needs_end and "end" in table:
+            segments = kinds_with(needs_end=True)
+            setting = " or ".join(f'kind = "{k}"' for k in segments)
+            raise self.fail(f"{where}.end", f"only a {' or '.join(segments)} force has an end (this force's kind is "
+                                            f"{kind!r}); set {setting}")
+
     def frames(self, value: Any) -> tuple[int, int]:
         if not isinstance(value, list) or len(value) != 2:
             got = f"{len(value)} values" if isinstance(value, list) else _type_name(value)
             raise self.fail("frames", f"expected [first, last], got {got}")
         first, last = (self.integer(f"frames[{i}]", v) for i, v in enumerate(value))
-        if last < first:
-            raise self.fail("frames", f"the last frame {last} comes before the first {first}")
-        if first < 0:
-            raise self.fail("frames", f"frame numbers name the output files and must be >= 0, got {first}")
-        return first, last
+        try:
+            return _validate.frame_range(first, last)
+        except ProxygridError as err:
+            raise SceneError(f"{self.label}: {err}") from None
 
     def output(self, table: dict[str, Any]) -> Output:
         self.check_keys("output", table, OUTPUT_KEYS)
