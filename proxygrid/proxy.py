@@ -13,11 +13,12 @@ import scipy.sparse as sp
 import transfer
 
 from .clip import SplitPatch, split_patch
-from .flatten import _adjacency, _n_pieces, flatten
+from .flatten import flatten
+from .topology import face_adjacency as _adjacency, n_pieces as _n_pieces
 from .model import ForceState
 from .region import Piece, PreparedMesh
 from .shapes import Shape, chord_exits, distance_to_segment, inside_any, sample_spheres
-from .tutte import border_loops
+from .topology import border_loops
 
 Projection = Literal["conformal", "planar", "boundary-first"]
 RegionKind = Literal["sphere", "box"]

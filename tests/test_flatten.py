@@ -1,8 +1,23 @@
-"""Tests for proxygrid.flatten: orientation, the conformal and planar maps, placement, folds."""
+"""Tests for proxygrid.flatten: orientation, the dispatcher and its fallbacks, placement, folds."""
+
+import ast
+import importlib
+from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.spatial import Delaunay
+from _flatten_meshes import (
+    _area3,
+    _directed_edges_unique,
+    _jittered,
+    _signed_areas,
+    _singular_ratio,
+    cylinder_band,
+    flat_sheet,
+    hairpin,
+    moebius,
+    sphere_cap,
+)
 from scipy.spatial.distance import pdist
 
 import proxygrid.flatten as fl_mod
@@ -16,150 +31,13 @@ from proxygrid.flatten import (
     orient_faces,
     planar,
 )
+from proxygrid.registry import PROJECTIONS
 
-# --------------------------------------------------------------------------- meshes
-
-
-def _ccw(points2d, faces):
-    """faces wound counter-clockwise in the plane."""
-    p = points2d[faces]
-    d1, d2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
-    neg = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0] < 0
-    faces = faces.copy()
-    faces[neg] = faces[neg][:, [0, 2, 1]]
-    return faces
-
-
-def _jittered(k, seed, lo=0.0, hi=1.0):
-    """A k x k grid of jittered points in [lo, hi]^2 and its Delaunay triangulation (ccw)."""
-    rng = np.random.default_rng(seed)
-    t = np.linspace(lo, hi, k)
-    g = np.stack(np.meshgrid(t, t, indexing="ij"), axis=-1).reshape(-1, 2)
-    g = g + rng.uniform(-0.3, 0.3, g.shape) * (hi - lo) / (k - 1)
-    faces = Delaunay(g).simplices.astype(np.int64)
-    return g, _ccw(g, faces)
-
-
-def _rotation(seed):
-    q, r = np.linalg.qr(np.random.default_rng(seed).normal(size=(3, 3)))
-    q = q * np.sign(np.diag(r))
-    return q if np.linalg.det(q) > 0 else -q
-
-
-def flat_sheet(k=20, seed=0):
-    """A randomly triangulated unit square, rigidly moved into a random pose."""
-    g, faces = _jittered(k, seed)
-    rot = _rotation(seed + 100)
-    v = np.column_stack([g, np.zeros(len(g))]) @ rot.T + np.array([0.3, -1.2, 2.0])
-    return v, faces, rot
-
-
-def sphere_cap(k=36, seed=1, radius=2.0, half_angle=40.0):
-    """A cap of a sphere (apex on +z, outward winding), geodesic polar from a jittered disc."""
-    g, faces = _jittered(k, seed, -1.0, 1.0)
-    r = np.linalg.norm(g, axis=1)
-    inside = r <= 1.0
-    faces = faces[inside[faces].all(axis=1)]
-    keep = np.unique(faces)
-    remap = np.full(len(g), -1)
-    remap[keep] = np.arange(len(keep))
-    g, r, faces = g[keep], r[keep], remap[faces]
-    theta = np.deg2rad(half_angle) * r
-    phi = np.arctan2(g[:, 1], g[:, 0])
-    v = radius * np.column_stack(
-        [np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), np.cos(theta)]
-    )
-    return v, faces
-
-
-def _band(n_around, n_across, twist):
-    """Quads of a periodic band; twist glues the ends with the strip turned over."""
-    i, j = np.meshgrid(np.arange(n_around), np.arange(n_across - 1), indexing="ij")
-    i, j = i.ravel(), j.ravel()
-    i1 = (i + 1) % n_around
-    j_next, j1_next = j, j + 1
-    if twist:
-        last = i1 == 0
-        j_next = np.where(last, n_across - 1 - j, j)
-        j1_next = np.where(last, n_across - 2 - j, j + 1)
-    a = i * n_across + j
-    b = i1 * n_across + j_next
-    c = i1 * n_across + j1_next
-    d = i * n_across + j + 1
-    return np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
-
-
-def cylinder_band(n_around=24, n_across=5):
-    t = np.linspace(0, 2 * np.pi, n_around, endpoint=False)
-    z = np.linspace(0, 1, n_across)
-    tt, zz = np.meshgrid(t, z, indexing="ij")
-    v = np.column_stack([np.cos(tt).ravel(), np.sin(tt).ravel(), zz.ravel()])
-    return v, _band(n_around, n_across, twist=False)
-
-
-def moebius(n_around=30, n_across=4):
-    t = np.linspace(0, 2 * np.pi, n_around, endpoint=False)
-    s = np.linspace(-0.3, 0.3, n_across)
-    tt, ss = np.meshgrid(t, s, indexing="ij")
-    rr = 1 + ss * np.cos(tt / 2)
-    v = np.column_stack([(rr * np.cos(tt)).ravel(), (rr * np.sin(tt)).ravel(),
-                         (ss * np.sin(tt / 2)).ravel()])
-    return v, _band(n_around, n_across, twist=True)
-
-
-def hairpin(n_len=30, n_bend=16, n_wide=6, radius=0.1, length=1.0, width=1.0):
-    """A strip bent by 180 degrees over itself: developable, but its plane projection folds."""
-    s_flat = length
-    s_bend = np.pi * radius
-    s = np.linspace(0, 2 * s_flat + s_bend, 2 * n_len + n_bend)
-    y = np.linspace(0, width, n_wide)
-    x = np.where(s < s_flat, s, np.where(s > s_flat + s_bend, 2 * s_flat + s_bend - s, 0))
-    z = np.zeros_like(s)
-    bend = (s >= s_flat) & (s <= s_flat + s_bend)
-    a = (s[bend] - s_flat) / radius
-    x[bend] = s_flat + radius * np.sin(a)
-    z[bend] = radius * (1 - np.cos(a))
-    z[s > s_flat + s_bend] = 2 * radius
-    ss, yy = np.meshgrid(np.arange(len(s)), np.arange(n_wide), indexing="ij")
-    v = np.column_stack([x[ss.ravel()], y[yy.ravel()], z[ss.ravel()]])
-    i, j = np.meshgrid(np.arange(len(s) - 1), np.arange(n_wide - 1), indexing="ij")
-    a0 = (i * n_wide + j).ravel()
-    faces = np.concatenate(
-        [np.column_stack([a0, a0 + n_wide, a0 + n_wide + 1]),
-         np.column_stack([a0, a0 + n_wide + 1, a0 + 1])]
-    )
-    return v, faces
-
-
-def _directed_edges_unique(faces):
-    e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-    return len(np.unique(e, axis=0)) == len(e)
-
-
-def _signed_areas(uv, faces):
-    p = uv[faces]
-    d1, d2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
-    return 0.5 * (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
-
-
-def _area3(v, faces):
-    p = v[faces]
-    return 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
-
-
-def _singular_ratio(v, faces, uv):
-    """Per face: largest over smallest singular value of the 3D -> uv Jacobian."""
-    p, q = v[faces], uv[faces]
-    e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
-    x = e1 / np.linalg.norm(e1, axis=1, keepdims=True)
-    n = np.cross(e1, e2)
-    y = np.cross(n / np.linalg.norm(n, axis=1, keepdims=True), x)
-    local = np.stack([np.einsum("ij,ij->i", e, b) for e in (e1, e2) for b in (x, y)], axis=1)
-    xy = local.reshape(-1, 2, 2).transpose(0, 2, 1)  # columns: e1, e2 in the face frame
-    duv = np.stack([q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]], axis=2)
-    jac = duv @ np.linalg.inv(xy)
-    s = np.linalg.svd(jac, compute_uv=False)
-    return s[:, 0] / s[:, 1]
+# the submodules by name: the package's `lscm` and `planar` are the functions of the same name
+lscm_mod = importlib.import_module("proxygrid.flatten.lscm")
+planar_mod = importlib.import_module("proxygrid.flatten.planar")
+mean_value_mod = importlib.import_module("proxygrid.flatten.mean_value")
+geometry_mod = importlib.import_module("proxygrid.flatten.geometry")
 
 
 # --------------------------------------------------------------------------- orient_faces
@@ -240,60 +118,6 @@ def test_flat_sheet_conformal_equals_planar_and_is_rigid():
     # The center's projection onto the sheet maps to (0, 0).
     np.testing.assert_allclose(a.anchor, center - 0.2 * rot[:, 2], atol=1e-12)
 
-
-def test_lscm_on_flat_sheet_is_similarity_scaled_to_area():
-    v, faces, _ = flat_sheet(k=12, seed=4)
-    v = np.vstack([v, [[9.0, 9.0, 9.0]]])  # an unused vertex
-    uv = lscm(v, faces)
-    assert np.isnan(uv[-1]).all() and np.isfinite(uv[:-1]).all()
-    np.testing.assert_allclose(pdist(uv[:-1]), pdist(v[:-1]), atol=1e-9)
-    np.testing.assert_allclose(_signed_areas(uv, faces).sum(), _area3(v, faces).sum(), rtol=1e-12)
-    uv2 = lscm(v, faces, pin=(0, 5))
-    np.testing.assert_allclose(uv2[0], [0.0, 0.0], atol=1e-12)
-    np.testing.assert_allclose(uv2[5, 1], 0.0, atol=1e-12)
-    np.testing.assert_allclose(pdist(uv2[:-1]), pdist(v[:-1]), atol=1e-9)
-
-
-def test_planar_projects_onto_fitted_plane():
-    v, faces, rot = flat_sheet(k=12, seed=5)
-    v = np.vstack([v, [[9.0, 9.0, 9.0]]])
-    uv = planar(v, faces)
-    assert np.isnan(uv[-1]).all()
-    np.testing.assert_allclose(pdist(uv[:-1]), pdist(v[:-1]), atol=1e-12)
-    assert (_signed_areas(uv, faces) > 0).all()
-    # On a curved cap: orthogonal projection shrinks the area, keeps the orientation.
-    vc, fc = sphere_cap(k=16)
-    uvc = planar(vc, fc)
-    s = _signed_areas(uvc, fc)
-    assert (s > 0).all()
-    assert s.sum() < _area3(vc, fc).sum()
-    # It is an orthogonal projection: uv = v M + t with M^T M = I, along the cap's axis.
-    sol, *_ = np.linalg.lstsq(np.column_stack([vc, np.ones(len(vc))]), uvc, rcond=None)
-    m = sol[:3]
-    np.testing.assert_allclose(np.column_stack([vc, np.ones(len(vc))]) @ sol, uvc, atol=1e-12)
-    np.testing.assert_allclose(m.T @ m, np.eye(2), atol=1e-12)
-    np.testing.assert_allclose(np.cross(m[:, 0], m[:, 1]), [0, 0, 1], atol=1e-2)
-
-
-def test_sphere_cap_conformal():
-    v, faces = sphere_cap()
-    f = flatten(v, faces, center=[0.0, 0.0, 3.0])
-    assert f.method == "conformal"
-    assert not f.flipped.any()
-    area3 = _area3(v, faces).sum()
-    np.testing.assert_allclose(_signed_areas(f.uv, faces).sum(), area3, rtol=1e-9)
-    ratio = _singular_ratio(v, faces, f.uv)
-    assert ratio.mean() < 1.05, ratio.mean()
-    assert (_signed_areas(f.uv, faces) > 0).all()
-    # The outward winding gives the outward normal; u, v, normal form a right-handed frame.
-    np.testing.assert_allclose(f.normal, [0, 0, 1], atol=1e-2)
-    assert np.cross(f.u_dir, f.v_dir) @ f.normal > 0.99
-    # The apex is the closest point to the center and maps to (0, 0).
-    np.testing.assert_allclose(np.linalg.norm(f.anchor), 2.0, rtol=1e-3)
-    # The planar map of the same cap folds nowhere either but is not conformal.
-    p = flatten(v, faces, center=[0.0, 0.0, 3.0], method="planar")
-    assert p.method == "planar" and not p.flipped.any()
-    assert _singular_ratio(v, faces, p.uv).mean() > ratio.mean()
 
 
 def test_reversed_winding_flips_normal_not_orientation():
@@ -411,7 +235,7 @@ def test_planar_folds_on_hairpin_and_falls_back_to_conformal():
 def test_a_folded_map_is_never_used(monkeypatch):
     v, faces, _ = flat_sheet(k=10, seed=6)
     center = v.mean(axis=0)
-    real = fl_mod._lscm_local
+    real = lscm_mod.lscm_uv  # the LSCM with given pins
 
     def fold(uv):
         uv = uv.copy()
@@ -420,20 +244,21 @@ def test_a_folded_map_is_never_used(monkeypatch):
         return uv
 
     # The conformal map folds: the planar one is used.
-    monkeypatch.setattr(fl_mod, "_lscm_local", lambda patch, pins: fold(real(patch, pins)))
+    monkeypatch.setattr(lscm_mod, "conformal_uv",
+                        lambda patch, center, spheres: fold(real(patch, lscm_mod.default_pins(patch))))
     f = flatten(v, faces, center=center)
     assert isinstance(f, Flattening)
     assert f.method == "planar" and not f.flipped.any()
     # Both fold: the mean-value embedding, which cannot fold, is the last resort.
-    monkeypatch.setattr(fl_mod, "_planar_local", lambda patch: fold(real(patch, (0, 1))))
+    monkeypatch.setattr(planar_mod, "planar_uv", lambda patch, center, spheres: fold(real(patch, (0, 1))))
     g = flatten(v, faces, center=center)
     assert g.method == "mean-value" and not g.flipped.any()
     np.testing.assert_allclose(_signed_areas(g.uv, faces).sum(), _area3(v, faces).sum(),
                                rtol=1e-9)
     # Every map folds: the patch is reported, with the counts.
-    monkeypatch.setattr(fl_mod, "mean_value_embedding",
-                        lambda points, faces, center: fold(real(fl_mod._patch(points, faces),
-                                                                (0, 1))))
+    monkeypatch.setattr(mean_value_mod, "mean_value_uv",
+                        lambda patch, center, spheres: fold(real(geometry_mod.patch_geometry(patch.points,
+                                                                                             patch.faces), (0, 1))))
     with pytest.raises(ProxygridError, match="folds.*conformal map flips"):
         flatten(v, faces, center=center)
 
@@ -503,3 +328,48 @@ def test_bad_topology_is_reported():
     nm_f = np.array([[0, 1, 2], [1, 0, 3], [0, 1, 4]])
     with pytest.raises(ProxygridError, match="manifold"):
         flatten(nm_v, nm_f, center=[0.5, 0, 0])
+
+
+# --------------------------------------------------------------------------- the registry
+
+
+def _string_constants(tree):
+    """The str constants of a module that are not docstrings."""
+    docs = set()
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
+            body = node.body
+            if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
+                docs.add(id(body[0].value))
+    return [n for n in ast.walk(tree) if isinstance(n, ast.Constant) and isinstance(n.value, str)
+            and id(n) not in docs]
+
+
+def test_flatten_package_names_no_projection_in_a_string():
+    package = Path(fl_mod.__file__).parent
+    names = set(PROJECTIONS)
+    for path in sorted(package.glob("*.py")):
+        for node in _string_constants(ast.parse(path.read_text(encoding="utf-8"))):
+            assert node.value not in names, f"{path.name}:{node.lineno} {node.value!r}"
+
+
+def test_every_registered_flattener_maps_a_patch():
+    v, faces = sphere_cap(k=16)
+    patch = geometry_mod.patch_geometry(v, faces)
+    center = np.array([0.0, 0.0, 2.5])
+    for name, entry in PROJECTIONS.items():
+        uv = entry.flatten_function()(patch, center, None)
+        assert uv.shape == (len(v), 2), name
+        assert (_signed_areas(uv, faces) > 0).all(), name
+
+
+def test_method_names_and_order_come_from_the_registry(monkeypatch):
+    v, faces, _ = flat_sheet(k=8, seed=2)
+    selectable = tuple(n for n, p in PROJECTIONS.items() if p.selectable)
+    with pytest.raises(ProxygridError, match="method") as info:
+        flatten(v, faces, center=v.mean(axis=0), method="spectral")
+    assert str(info.value) == f"method: expected one of {selectable}, got 'spectral'"
+    # a map that does not apply (None) hands over to the next one in the registry's order
+    monkeypatch.setattr(lscm_mod, "conformal_uv", lambda patch, center, spheres: None)
+    f = flatten(v, faces, center=v.mean(axis=0))
+    assert f.method == "planar" and not f.flipped.any()

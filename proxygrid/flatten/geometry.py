@@ -1,0 +1,145 @@
+"""The geometry of a patch to flatten, computed once and shared by every map and by placement.
+
+Conventions: vertices (n, 3) float64, faces (m, 3) int64. A `PatchGeometry` numbers only the vertices
+that faces use, compactly and in ascending order; maps return (k, 2) uv in that numbering and
+`scatter` puts it back into the input's (NaN for unused vertices).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from .._errors import ProxygridError
+from .._tolerances import DEGENERATE_TOL, FLIP_TOL, NORMAL_TOL
+from .._validate import as_triangles, as_vertices
+
+
+class PatchGeometry(NamedTuple):
+    """A patch in compact numbering, with the per-face quantities the maps use.
+
+    Attributes
+    ----------
+    used : (k,) int
+        Indices of the vertices that faces use, ascending.
+    points : (k, 3) float
+        Their positions.
+    faces : (m, 3) int
+        Faces in the compact numbering.
+    cross : (m, 3) float
+        (p1 - p0) x (p2 - p0): twice the area times the unit normal.
+    area : (m,) float
+        Face areas.
+    degenerate : (m,) bool
+        Faces of (nearly) zero area (see `DEGENERATE_TOL`).
+    reach : (m,) float
+        max(|p1 - p0|, |p2 - p0|): the face lies in that ball about p0.
+    """
+
+    used: np.ndarray
+    points: np.ndarray
+    faces: np.ndarray
+    cross: np.ndarray
+    area: np.ndarray
+    degenerate: np.ndarray
+    reach: np.ndarray
+
+
+def patch_geometry(vertices: np.ndarray, faces: np.ndarray) -> PatchGeometry:
+    """The `PatchGeometry` of checked vertices (n, 3) and faces (m, 3).
+
+    Raises
+    ------
+    ProxygridError
+        If the patch has zero total area.
+    """
+    mark = np.zeros(len(vertices), dtype=bool)
+    mark[faces] = True
+    used = np.flatnonzero(mark)
+    remap = np.cumsum(mark) - 1
+    fc = remap[faces]
+    pts = vertices[used]
+    p0 = pts[fc[:, 0]]
+    e1, e2 = pts[fc[:, 1]] - p0, pts[fc[:, 2]] - p0
+    cross = cross_rows(e1, e2)
+    area = 0.5 * np.sqrt(np.einsum("ij,ij->i", cross, cross))
+    total = area.sum()
+    if not total > 0:
+        raise ProxygridError("faces: expected a patch of positive area, got total area 0")
+    degenerate = area <= DEGENERATE_TOL * (total / len(area))
+    reach = np.sqrt(np.maximum(np.einsum("ij,ij->i", e1, e1), np.einsum("ij,ij->i", e2, e2)))
+    return PatchGeometry(used, pts, fc, cross, area, degenerate, reach)
+
+
+def prepare(vertices, faces) -> tuple[np.ndarray, PatchGeometry]:
+    """Checked vertices and the geometry of the patch the faces make (public maps' entry)."""
+    v = as_vertices(vertices)
+    f = as_triangles(faces, len(v))
+    return v, patch_geometry(v, f)
+
+
+def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross products of (s, 3) arrays."""
+    out = np.empty_like(a)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
+
+
+def scatter(patch: PatchGeometry, n: int, uv_local: np.ndarray) -> np.ndarray:
+    """(n, 2) uv in the input numbering from (k, 2) in the patch's; NaN for unused vertices."""
+    uv = np.full((n, 2), np.nan)
+    uv[patch.used] = uv_local
+    return uv
+
+
+def signed_areas(uv: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(m,) signed uv areas, counter-clockwise positive."""
+    q0, q1, q2 = uv[faces[:, 0]], uv[faces[:, 1]], uv[faces[:, 2]]
+    d1, d2 = q1 - q0, q2 - q0
+    return 0.5 * (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
+
+
+def flipped(s: np.ndarray) -> np.ndarray:
+    """Signed areas s (m,) that are <= FLIP_TOL times their mean absolute value, or not finite."""
+    finite = np.isfinite(s)
+    scale = np.abs(s[finite]).mean() if finite.any() else 0.0
+    return ~finite | (s <= FLIP_TOL * scale)
+
+
+def sign_fix(v: np.ndarray) -> np.ndarray:
+    """v with its largest-magnitude component made positive (first one on a tie)."""
+    return -v if v[np.argmax(np.abs(v))] < 0 else v
+
+
+def plane_fit(patch: PatchGeometry) -> tuple[np.ndarray, np.ndarray]:
+    """Area-weighted centroid and eigenvectors (ascending) of the surface's second moment."""
+    ref = patch.points.mean(axis=0)
+    pts = patch.points - ref
+    fc = patch.faces
+    s = pts[fc[:, 0]] + pts[fc[:, 1]] + pts[fc[:, 2]]
+    w = patch.area / patch.area.sum()
+    centroid = w @ s / 3.0
+    # Exact integral over each triangle: int x x^T dA = A/12 (sum p_i p_i^T + s s^T); the first
+    # sum gathered per vertex.
+    wv = np.bincount(fc.ravel(), weights=np.repeat(w, 3), minlength=len(pts))
+    moment = ((pts * wv[:, None]).T @ pts + (s * w[:, None]).T @ s) / 12
+    _, vecs = np.linalg.eigh(moment - np.outer(centroid, centroid))
+    return centroid + ref, vecs
+
+
+def orient_normal(normal: np.ndarray, patch: PatchGeometry) -> np.ndarray:
+    """normal turned along the summed area vectors (by its largest component if they vanish)."""
+    s = patch.cross.sum(axis=0) @ normal
+    return sign_fix(normal) if s == 0 else np.sign(s) * normal
+
+
+def mean_normal(patch: PatchGeometry) -> np.ndarray:
+    """Unit summed area vector; the fitted plane's normal when that sum (nearly) vanishes."""
+    total = patch.cross.sum(axis=0)
+    length = np.linalg.norm(total)
+    if length <= NORMAL_TOL * 2 * patch.area.sum():
+        return orient_normal(plane_fit(patch)[1][:, 0], patch)
+    return total / length
