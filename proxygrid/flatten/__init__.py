@@ -139,7 +139,7 @@ def flipped_faces(uv, faces) -> np.ndarray:
         q = np.asarray(uv, dtype=np.float64)
     except (TypeError, ValueError) as exc:
         raise ProxygridError(f"uv: expected an (n, 2) float array, got {type(uv).__name__}") from exc
-    if q.ndim != 2 or q.shape[1] != 2:
+    if q.shape[1:] != (2,):  # (n, 2): two dimensions, the second of 2
         raise ProxygridError(f"uv: expected shape (n, 2), got {q.shape}")
     f = as_triangles(faces, len(q))
     return flipped(signed_areas(q, f))

@@ -17,24 +17,8 @@ _NAME = next(p.name for p in PROJECTIONS.values() if p.flattener.partition(":")[
 
 
 def conformal_uv(patch: PatchGeometry, center=None, spheres=None) -> np.ndarray:
-    """(k, 2) the LSCM of the patch with its default pins (the registry's flattener).
-
-    Parameters
-    ----------
-    patch : PatchGeometry
-    center, spheres
-        Unused: the map depends on the surface only.
-
-    Returns
-    -------
-    (k, 2) float
-        uv in the patch's compact numbering, scaled to the 3D area.
-
-    Raises
-    ------
-    ProxygridError
-        For a singular system or a map collapsed to zero area.
-    """
+    """The registry's conformal flattener: `lscm_uv` (k, 2) with the `default_pins`; the center and
+    the spheres do not enter. Raises ProxygridError as `lscm_uv` does."""
     return lscm_uv(patch, default_pins(patch))
 
 

@@ -8,19 +8,8 @@ from .geometry import PatchGeometry, orient_normal, plane_fit, prepare, scatter,
 
 
 def planar_uv(patch: PatchGeometry, center=None, spheres=None) -> np.ndarray:
-    """(k, 2) the projection of the patch's points on its fitted plane (the registry's flattener).
-
-    Parameters
-    ----------
-    patch : PatchGeometry
-    center, spheres
-        Unused: the projection depends on the surface only.
-
-    Returns
-    -------
-    (k, 2) float
-        uv in the patch's compact numbering.
-    """
+    """The registry's planar flattener: (k, 2) coordinates of the patch's points in its fitted plane
+    (see `planar`); the center and the spheres do not enter."""
     centroid, vecs = plane_fit(patch)
     normal = orient_normal(vecs[:, 0], patch)
     e1 = sign_fix(vecs[:, 2])
@@ -41,14 +30,13 @@ def planar(vertices, faces) -> np.ndarray:
     Parameters
     ----------
     vertices : (n, 3) float
-        Vertex positions.
     faces : (m, 3) int
-        Triangles of the patch.
+        The patch's triangles (any number of pieces).
 
     Returns
     -------
     uv : (n, 2) float
-        (u, v) of every vertex; NaN for vertices no face uses.
+        The projected vertices; NaN where no face uses one.
 
     Raises
     ------
