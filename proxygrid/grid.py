@@ -19,7 +19,7 @@ import scipy.sparse as sp
 
 import transfer
 
-from ._flatten_piece import FlatPiece
+from .flatten.piece import FlatPiece
 from ._tolerances import BOX_EDGE_TOL, GRID_FIT_TOL, SPHERE_EDGE_TOL
 from .cut import Cut, SplitPatch
 from .model import ForceState

@@ -21,7 +21,7 @@ from solver import Coefficients
 
 from . import writeback
 from ._errors import ProxygridError, SceneError
-from ._flatten_piece import flatten_piece
+from .flatten.piece import flatten_piece
 from ._validate import choice, direction_vector, first_unfit_force, resolution_or_spacing
 from .cut import cut_piece
 from .grid import ProxyGrid, build_grid

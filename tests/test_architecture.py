@@ -59,7 +59,7 @@ def test_every_projection_force_kind_and_region_name_is_a_literal_in_the_registr
 STAGES = {
     "select": ("proxygrid.select",),
     "cut": ("proxygrid.cut",),
-    "flatten": ("proxygrid.flatten", "proxygrid._flatten_piece"),
+    "flatten": ("proxygrid.flatten",),
     "grid": ("proxygrid.grid", "proxygrid.true_edge"),
     "solve": ("proxygrid.solve",),
     "transfer": ("proxygrid.writeback",),

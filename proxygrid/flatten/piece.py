@@ -1,4 +1,4 @@
-"""Stage 3, flatten: a cut piece mapped to (u,v), placed on its force and scaled (`flatten_piece`,
+"""The flatten stage's hand-off: a cut piece mapped to (u,v), placed on its force and scaled (`flatten_piece`,
 handing a `FlatPiece` to the grid stage).
 
 The map itself is `proxygrid.flatten.flatten` (the projection asked for, its fallbacks, then the
@@ -15,11 +15,11 @@ from typing import Any, Sequence
 import numpy as np
 import scipy.sparse as sp
 
-from ._tolerances import INSIDE_SAMPLES
-from .cut import Cut, SplitPatch
-from .flatten import flatten
-from .registry import FORCE_KINDS, PROJECTIONS, REGIONS
-from .shapes import inside_any, sample_spheres
+from .._tolerances import INSIDE_SAMPLES
+from ..cut import Cut, SplitPatch
+from ..registry import FORCE_KINDS, PROJECTIONS, REGIONS
+from ..shapes import inside_any, sample_spheres
+from . import flatten  # the package's map: the projection asked for, its fallbacks, the last resort
 
 
 @dataclass(eq=False)
