@@ -30,35 +30,24 @@ RegionName = Literal["sphere", "box"]
 
 @dataclass(frozen=True)
 class Projection:
-    """A (u,v) flattening of a piece (DESIGN.md step 2).
-
-    Attributes
-    ----------
-    name : str
-    flattener : str
-        "module:function" of the map, resolved when first used: ``(patch, center, spheres) ->
-        (k, 2) uv``, or None where the map does not apply (the next one is tried).
-    area_scaled : bool
-        A sphere region's map is scaled so that the part of the surface inside keeps its area
-        (the planar projection keeps lengths in its plane; the boundary-first map keeps them where
-        the surface leaves the sphere).
-    cut : bool
-        The piece is cut exactly at the region's edge first (`proxygrid.cut`) and only the part
-        inside is flattened (the boundary-first map handles the sphere itself).
-    selectable : bool
-        A user may ask for it (the mean-value embedding is the last resort only).
-    fallback : bool
-        Tried, after the requested map, when that one folds.
-    summary : str
-        One line for help texts.
-    """
+    """A (u,v) flattening of a piece (DESIGN.md step 2), as the pipeline and the CLI see it."""
 
     name: str
+    #: "module:function" of the map, resolved when first used: ``(patch, center, spheres) ->
+    #: (k, 2) uv``, or None where the map does not apply (the next one is tried).
     flattener: str
+    #: A sphere region's map is scaled so that the part of the surface inside keeps its area (the
+    #: planar projection keeps lengths in its plane; the boundary-first map keeps them where the
+    #: surface leaves the sphere).
     area_scaled: bool
+    #: The piece is cut exactly at the region's edge first (`proxygrid.cut`) and only the part
+    #: inside is flattened (the boundary-first map handles the sphere itself).
     cut: bool
+    #: A user may ask for it (the mean-value embedding is the last resort only).
     selectable: bool
+    #: Tried, after the requested map, when that one folds.
     fallback: bool
+    #: One line for help texts.
     summary: str
 
     def flatten_function(self) -> Callable[..., Any]:
@@ -66,20 +55,22 @@ class Projection:
         return getattr(importlib.import_module(module), function)
 
 
-PROJECTIONS: dict[str, Projection] = {
-    p.name: p
-    for p in (
-        Projection("conformal", "proxygrid.flatten.lscm:conformal_uv", area_scaled=True, cut=True,
-                   selectable=True, fallback=True, summary="least-squares conformal map (the default)"),
-        Projection("planar", "proxygrid.flatten.planar:planar_uv", area_scaled=False, cut=True,
-                   selectable=True, fallback=True, summary="projection on the fitted plane (fast, flat regions)"),
-        Projection("boundary-first", "proxygrid.flatten.boundary_first:boundary_first_uv", area_scaled=False,
-                   cut=False, selectable=True, fallback=False,
-                   summary="boundary-first conformal map (lengths kept where the surface leaves the sphere)"),
-        Projection("mean-value", "proxygrid.flatten.mean_value:mean_value_uv", area_scaled=True, cut=True,
-                   selectable=False, fallback=False, summary="mean-value embedding (the last resort: cannot fold)"),
-    )
-}
+def _by_name(*entries):
+    """A registry: its entries by name, in the order given (the first is listed first)."""
+    return {e.name: e for e in entries}
+
+
+PROJECTIONS: dict[str, Projection] = _by_name(
+    Projection("conformal", "proxygrid.flatten.lscm:conformal_uv", area_scaled=True, cut=True,
+               selectable=True, fallback=True, summary="least-squares conformal map (the default)"),
+    Projection("planar", "proxygrid.flatten.planar:planar_uv", area_scaled=False, cut=True,
+               selectable=True, fallback=True, summary="projection on the fitted plane (fast, flat regions)"),
+    Projection("boundary-first", "proxygrid.flatten.boundary_first:boundary_first_uv", area_scaled=False,
+               cut=False, selectable=True, fallback=False,
+               summary="boundary-first conformal map (lengths kept where the surface leaves the sphere)"),
+    Projection("mean-value", "proxygrid.flatten.mean_value:mean_value_uv", area_scaled=True, cut=True,
+               selectable=False, fallback=False, summary="mean-value embedding (the last resort: cannot fold)"),
+)
 DEFAULT_PROJECTION: ProjectionName = "conformal"
 #: The map that cannot fold, tried after every other.
 LAST_RESORT = "mean-value"
@@ -102,43 +93,30 @@ def flatten_order(requested: str) -> list[Projection]:
 
 @dataclass(frozen=True)
 class ForceKind:
-    """A kind of force: the region it deforms, the load it puts on the grid, how it is drawn.
-
-    Attributes
-    ----------
-    name : str
-    module : module
-        The kind's implementation: ``shape(state, scale) -> Shape`` (its deformation region),
-        ``weight(state, node_rest) -> (M, N)`` (the share of the pressure each node gets, 0 where
-        none) and ``direction(state, node_normal)`` (a (3,) direction or an (M, N, 3) field).
-    needs_end : bool
-        The force acts along a segment from ``center`` to ``end`` (drawn as capsules).
-    uses_direction : bool
-        ``direction`` is read (not by a force along the surface's own normal).
-    along_normal : bool
-        The load follows the surface's normal (drawn as arrows along it).
-    summary : str
-    """
+    """A kind of force: the region it deforms, the load it puts on the grid, how it is drawn."""
 
     name: str
+    #: The kind's implementation (`proxygrid.forces`): ``shape(state, scale) -> Shape`` (its
+    #: deformation region), ``weight(state, node_rest) -> (M, N)`` (the share of the pressure each
+    #: node gets, 0 where none) and ``direction(state, node_normal)`` ((3,) or an (M, N, 3) field).
     module: Any
+    #: The force acts along a segment from ``center`` to ``end`` (drawn as capsules).
     needs_end: bool
+    #: ``direction`` is read (not by a force along the surface's own normal).
     uses_direction: bool
+    #: The load follows the surface's normal (drawn as arrows along it).
     along_normal: bool
     summary: str
 
 
-FORCE_KINDS: dict[str, ForceKind] = {
-    k.name: k
-    for k in (
-        ForceKind("sphere", point, needs_end=False, uses_direction=True, along_normal=False,
-                  summary="a pressure along direction within force_radius of center"),
-        ForceKind("line", segment, needs_end=True, uses_direction=True, along_normal=False,
-                  summary="a pressure spread along the segment center-end (needs end)"),
-        ForceKind("radial", radial, needs_end=False, uses_direction=False, along_normal=True,
-                  summary="a pressure along the surface's own outward normal (negative sucks in)"),
-    )
-}
+FORCE_KINDS: dict[str, ForceKind] = _by_name(
+    ForceKind("sphere", point, needs_end=False, uses_direction=True, along_normal=False,
+              summary="a pressure along direction within force_radius of center"),
+    ForceKind("line", segment, needs_end=True, uses_direction=True, along_normal=False,
+              summary="a pressure spread along the segment center-end (needs end)"),
+    ForceKind("radial", radial, needs_end=False, uses_direction=False, along_normal=True,
+              summary="a pressure along the surface's own outward normal (negative sucks in)"),
+)
 DEFAULT_FORCE_KIND: ForceKindName = "sphere"
 
 
@@ -152,34 +130,23 @@ def kinds_with(**properties: bool) -> tuple[str, ...]:
 
 @dataclass(frozen=True)
 class Region:
-    """What moves around a force.
-
-    Attributes
-    ----------
-    name : str
-    square : bool
-        The thesis's region: the square bounding the deformation disc on the projection is the grid,
-        every inner node active, and every vertex whose (u,v) falls inside it moves.
-    ball_scale : float
-        The patch is gathered from the ball of this many deformation radii.
-    segments : bool
-        Forces along a segment may use it.
-    """
+    """What moves around a force."""
 
     name: str
+    #: The thesis's region: the square bounding the deformation disc on the projection is the
+    #: grid, every inner node active, and every vertex whose (u,v) falls inside it moves.
     square: bool
+    #: The patch is gathered from the ball of this many deformation radii.
     ball_scale: float
+    #: Forces along a segment may use it.
     segments: bool
     summary: str
 
 
-REGIONS: dict[str, Region] = {
-    r.name: r
-    for r in (
-        Region("sphere", square=False, ball_scale=1.0, segments=True,
-               summary="the surface inside the deformation sphere (the default)"),
-        Region("box", square=True, ball_scale=math.sqrt(2.0) * BOX_BALL_MARGIN, segments=False,
-               summary="the thesis's square around the force on the projection"),
-    )
-}
+REGIONS: dict[str, Region] = _by_name(
+    Region("sphere", square=False, ball_scale=1.0, segments=True,
+           summary="the surface inside the deformation sphere (the default)"),
+    Region("box", square=True, ball_scale=math.sqrt(2.0) * BOX_BALL_MARGIN, segments=False,
+           summary="the thesis's square around the force on the projection"),
+)
 DEFAULT_REGION: RegionName = "sphere"
