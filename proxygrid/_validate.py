@@ -125,3 +125,68 @@ def first_unfit_force(kinds, region: str) -> int | None:
         if FORCE_KINDS[kind].needs_end:
             return i
     return None
+
+
+# --------------------------------------------------------------------------- mesh arrays (mesh I/O)
+from ._errors import MeshError  # noqa: E402  (appended section; the imports above are shared)
+
+
+def mesh_array(label: str, what: str, values: Any, k: int, n: int | None = None,
+               item: str | None = None) -> np.ndarray:
+    """`values` as a C-contiguous (n, k) float64 copy, all finite; a MeshError naming `label` if not.
+
+    With `n` None any number of rows but at least one; `item` names a row in the message
+    ("vertex 3 is not finite"), else "<what> row 3".
+    """
+    rows = "n" if n is None else str(n)
+    try:
+        arr = np.array(values, dtype=np.float64, order="C", copy=True)
+    except (TypeError, ValueError):
+        raise MeshError(
+            f"{label}: {what} must be a ({rows}, {k}) array of numbers, got {type(values).__name__}"
+        ) from None
+    if arr.ndim != 2 or arr.shape[1] != k or (n is not None and len(arr) != n):
+        raise MeshError(f"{label}: {what} must have shape ({rows}, {k}), got {arr.shape}")
+    if n is None and len(arr) == 0:
+        raise MeshError(f"{label}: the mesh has no vertices")
+    bad = ~np.isfinite(arr).all(axis=1)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise MeshError(
+            f"{label}: {item or what + ' row'} {i} is not finite ({', '.join(map(str, arr[i]))});"
+            f" {int(bad.sum())} of {len(arr)} have NaN or inf"
+        )
+    return arr
+
+
+def mesh_faces(label: str, values: Any, n: int, owner: str = "the mesh") -> np.ndarray:
+    """`values` as (m, 3) int64 triangles into `n` vertices, m >= 1; (m, k) polygons are fanned
+    (0, i, i + 1). A MeshError naming `label` and the first face out of range if not."""
+    try:
+        arr = np.asarray(values)
+    except (TypeError, ValueError):
+        arr = np.asarray(None)
+    if arr.dtype == object or not (arr.size == 0 or np.issubdtype(arr.dtype, np.integer)):
+        raise MeshError(
+            f"{label}: faces must be an (m, 3) array of integer vertex indices, got "
+            f"{type(values).__name__} of {arr.dtype}"
+        )
+    if arr.size == 0:
+        raise MeshError(f"{label}: the mesh has no faces")
+    if arr.ndim != 2 or arr.shape[1] < 3:
+        raise MeshError(f"{label}: faces must have shape (m, 3), got {arr.shape}")
+    arr = arr.astype(np.int64)
+    bad = (arr < 0) | (arr >= n)
+    if bad.any():
+        face, corner = np.argwhere(bad)[0]
+        raise MeshError(
+            f"{label}: face {face} refers to vertex {arr[face, corner]}, but {owner} has {n} "
+            f"vertices ({int(bad.any(axis=1).sum())} of {len(arr)} faces are out of range)"
+        )
+    if arr.shape[1] > 3:
+        k = arr.shape[1]
+        arr = np.stack(
+            [np.column_stack([arr[:, 0], arr[:, i], arr[:, i + 1]]) for i in range(1, k - 1)],
+            axis=1,
+        ).reshape(-1, 3)
+    return np.ascontiguousarray(arr)
