@@ -9,7 +9,7 @@ pyvista and vtk only when something renders.
 
 from ._errors import MeshError, ProxygridError, SceneError
 from .deform import DeformReport, deform
-from .meshio import Mesh, load_mesh, save_mesh
+from .mesh import Mesh, load_mesh, save_mesh
 from .model import Force, Material
 from .scene import Frame, Scene
 from .scenefile import SceneFile, load_scene

@@ -571,7 +571,7 @@ def _execute(job: _Job) -> int:
 
 
 def _execute_in(job: _Job, name: str, targets: list[Path], images: list[Path]) -> int:
-    from .meshio import save_mesh
+    from .mesh import save_mesh
 
     if job.render is not None:
         from . import render  # loads pyvista and vtk: only when rendering
@@ -741,7 +741,7 @@ def _plain(value: Any) -> Any:
 
 
 def _write_json(path: Path, report: dict[str, Any]) -> None:
-    from .meshio import _write_atomic
+    from ._atomic import write_atomic as _write_atomic
 
     text = json.dumps(report, indent=2, default=_plain, allow_nan=False) + "\n"
     try:

@@ -201,7 +201,7 @@ def deform(
     (n, 3) float
         The deformed vertices, in the input's vertex order.
     """
-    from .meshio import load_mesh
+    from .mesh import load_mesh
     from .prepared import prepared
 
     m = load_mesh(mesh)

@@ -33,7 +33,7 @@ from solver.stepper import SCHEMES
 
 from ._errors import ProxygridError, SceneError
 from .deform import DeformReport, check_options, group_forces, proxies_for, shape_of
-from .meshio import Mesh, load_mesh
+from .mesh import Mesh, load_mesh
 from .model import Force, ForceState, Material
 from .prepared import prepared
 from .shapes import inside_any

@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 import proxygrid as pg
-from proxygrid import meshio
+from proxygrid import obj as obj_file
 from proxygrid.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -201,7 +201,7 @@ def awkward_meshes():
         # (mid, mid, 41) is degenerate; (30, 40, 50) is collinear and lies on two diagonals of the
         # sheet, making them non-manifold: a closed sliver, reported
         "degenerate faces": (v, np.vstack([f, [[mid, mid, 41]], [[30, 40, 50]]]), closed, True),
-        # repeats of a face count once (meshio's welded faces); a face and its reverse are both kept,
+        # repeats of a face count once (the mesh's welded faces); a face and its reverse are both kept,
         # which makes their edges non-manifold: the reversed copies are closed slivers, reported
         "duplicate faces": (v, np.vstack([f, around, np.roll(around, 1, axis=1)]), None, True),
         "reversed duplicate faces": (v, np.vstack([f, around[:, ::-1]]), closed, True),
@@ -361,7 +361,7 @@ def test_an_output_folder_that_cannot_be_written(tmp_path, sheet, capsys):
 
 def test_the_disk_filling_up_on_the_third_frame_leaves_two_whole_frames(tmp_path, sheet, capsys, monkeypatch):
     calls = []
-    write_obj = meshio._write_obj
+    write_obj = obj_file.write_obj
 
     def filling(fh, *args, **kwargs):
         calls.append(1)
@@ -370,7 +370,7 @@ def test_the_disk_filling_up_on_the_third_frame_leaves_two_whole_frames(tmp_path
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
         return write_obj(fh, *args, **kwargs)
 
-    monkeypatch.setattr(meshio, "_write_obj", filling)
+    monkeypatch.setattr(obj_file, "write_obj", filling)
     out = tmp_path / "out"
     before = digest(sheet)
     status, line = cli(capsys, "deform", sheet, *FORCE, "--frames", "1:5", "--out", out,

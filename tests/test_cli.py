@@ -214,7 +214,7 @@ def test_a_failing_write_is_an_error_line_and_leaves_no_partial_file(tmp_path, s
     def full(fd):
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
-    monkeypatch.setattr("proxygrid.meshio.os.fsync", full)
+    monkeypatch.setattr("proxygrid._atomic.os.fsync", full)
     out = tmp_path / "out"
     assert main(["deform", str(sheet), *FORCE, "--out", str(out), "--quiet"]) == 2
     err = capsys.readouterr().err

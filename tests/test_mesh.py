@@ -1,4 +1,4 @@
-"""Tests of proxygrid.meshio: loading the real meshes, welding, round trips, bad input, safe writes."""
+"""Tests of proxygrid.mesh: loading the real meshes, welding, round trips, bad input, safe writes."""
 
 from __future__ import annotations
 
@@ -13,9 +13,8 @@ import pytest
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from proxygrid import meshio
 from proxygrid._errors import MeshError
-from proxygrid.meshio import Mesh, load_mesh, save_mesh
+from proxygrid.mesh import Mesh, load_mesh, save_mesh
 
 ROOT = Path(__file__).resolve().parents[1]
 MESHES = ROOT / ".." / "shared" / "meshes"
@@ -396,7 +395,7 @@ def test_pyvista_input_is_triangulated():
 
 def test_import_loads_neither_pyvista_nor_vtk():
     code = (
-        "import sys, proxygrid.meshio\n"
+        "import sys, proxygrid.mesh\n"
         "heavy = sorted(m for m in sys.modules if m.split('.')[0] in "
         "('pyvista', 'vtk', 'vtkmodules'))\n"
         "print(heavy)\n"
@@ -578,7 +577,7 @@ def test_save_bad_vertices(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.parametrize(("suffix", "writer"), [(".ply", "_write_ply"), (".obj", "_write_obj")])
+@pytest.mark.parametrize(("suffix", "writer"), [(".ply", "proxygrid.ply.write_ply"), (".obj", "proxygrid.obj.write_obj")])
 def test_failed_write_leaves_no_temp_file(tmp_path, monkeypatch, suffix, writer):
     mesh = real("suzanne.obj")
     target = tmp_path / f"out{suffix}"
@@ -589,7 +588,7 @@ def test_failed_write_leaves_no_temp_file(tmp_path, monkeypatch, suffix, writer)
         fh.write(b"half a file")
         raise RuntimeError("disk on fire")
 
-    monkeypatch.setattr(meshio, writer, broken)
+    monkeypatch.setattr(writer, broken)
     with pytest.raises(RuntimeError, match="disk on fire"):
         save_mesh(target, mesh, moved(mesh))
     with pytest.raises(RuntimeError, match="disk on fire"):
