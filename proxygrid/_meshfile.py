@@ -53,10 +53,13 @@ class Tokens(NamedTuple):
 def tokenize(data: bytes) -> Tokens:
     """The tokens of `data` and the line each is on."""
     buf = np.frombuffer(data, dtype=np.uint8)
-    word = np.concatenate([[0], (~_SPACE[buf]).view(np.int8), [0]])
-    step = np.diff(word)
-    start = np.flatnonzero(step == 1)
-    end = np.flatnonzero(step == -1)
+    word = ~_SPACE[buf]
+    edge = np.zeros(len(buf) + 1, dtype=bool)  # where a token starts or ends: they alternate
+    edge[0] = len(buf) > 0 and word[0]
+    np.not_equal(word[1:], word[:-1], out=edge[1:-1])
+    edge[-1] = len(buf) > 0 and word[-1]
+    edges = np.flatnonzero(edge)
+    start, end = edges[0::2], edges[1::2]
     newlines = np.flatnonzero(buf == 10)
     return Tokens(buf, start, end, np.searchsorted(newlines, start), newlines)
 
@@ -78,10 +81,10 @@ def numbers(buf: NDArray[np.uint8], start: NDArray, end: NDArray, dtype: type = 
     """
     if len(start) == 0:
         return np.empty(0, dtype=dtype)
-    mark = np.zeros(len(buf) + 1, dtype=np.int8)
-    mark[start] = 1
-    mark[end] = -1
-    text = np.where(np.cumsum(mark[:-1]) > 0, buf, np.uint8(32)).tobytes()
+    flip = np.zeros(len(buf) + 1, dtype=bool)  # inside a range from its start to its end
+    flip[start] = True
+    flip[end] = True
+    text = np.where(np.logical_xor.accumulate(flip[:-1]), buf, np.uint8(32)).tobytes()
     values = _read(text, dtype)
     if values is not None and len(values) == len(start):
         return values

@@ -149,12 +149,12 @@ def mesh_array(label: str, what: str, values: Any, k: int, n: int | None = None,
         raise MeshError(f"{label}: {what} must have shape ({rows}, {k}), got {arr.shape}")
     if n is None and len(arr) == 0:
         raise MeshError(f"{label}: the mesh has no vertices")
-    bad = ~np.isfinite(arr).all(axis=1)
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
+    rows_bad = np.flatnonzero(~np.isfinite(arr).all(axis=1))
+    if len(rows_bad):
+        first = arr[rows_bad[0]]
         raise MeshError(
-            f"{label}: {item or what + ' row'} {i} is not finite ({', '.join(map(str, arr[i]))});"
-            f" {int(bad.sum())} of {len(arr)} have NaN or inf"
+            f"{label}: {item or what + ' row'} {rows_bad[0]} is not finite ({', '.join(map(str, first))});"
+            f" {len(rows_bad)} of {len(arr)} have NaN or inf"
         )
     return arr
 

@@ -454,16 +454,7 @@ def save_mesh(
     """
     target = Path(path)
     label = str(target)
-    suffix = target.suffix.lower()
-    if suffix not in MESH_SUFFIXES:
-        raise MeshError(
-            f"{label}: unknown mesh file type {target.suffix or '(no extension)'!r}; "
-            f"save_mesh writes {', '.join(MESH_SUFFIXES)}"
-        )
-    if encoding not in (None, "ascii", "binary"):
-        raise MeshError(f"{label}: encoding must be 'ascii' or 'binary', got {encoding!r}")
-    if suffix == ".obj" and encoding == "binary":
-        raise MeshError(f"{label}: OBJ is a text format; encoding='binary' is for PLY")
+    suffix = _output_type(target, encoding)
     mesh = load_mesh(mesh)
     verts = mesh.vertices if vertices is None else mesh._check_shape(vertices, "vertices", label)
     if not overwrite_source and mesh.source is not None and _same_file(target, mesh.source):
@@ -476,19 +467,34 @@ def save_mesh(
     if target.is_dir():
         raise MeshError(f"{label}: is a directory")
     normals = mesh.compute_normals(verts)
-    if suffix == ".obj":
-        def write(fh: IO[bytes]) -> None:
-            obj.write_obj(fh, mesh, verts, normals)
-    else:
-        binary = encoding != "ascii"
 
-        def write(fh: IO[bytes]) -> None:
-            ply.write_ply(fh, mesh, verts, normals, binary=binary)
+    def write(fh: IO[bytes]) -> None:
+        if suffix == ".obj":
+            obj.write_obj(fh, mesh, verts, normals)
+        else:
+            ply.write_ply(fh, mesh, verts, normals, binary=encoding != "ascii")
+
     try:
         _atomic.write_atomic(target, write)
     except OSError as exc:
         raise MeshError(f"{label}: cannot write: {exc.strerror or exc}") from None
     return target
+
+
+def _output_type(target: Path, encoding: str | None) -> str:
+    """The suffix of `target`, checked against the file types and `encoding`."""
+    label = str(target)
+    suffix = target.suffix.lower()
+    if suffix not in MESH_SUFFIXES:
+        raise MeshError(
+            f"{label}: unknown mesh file type {target.suffix or '(no extension)'!r}; "
+            f"save_mesh writes {', '.join(MESH_SUFFIXES)}"
+        )
+    if encoding not in (None, "ascii", "binary"):
+        raise MeshError(f"{label}: encoding must be 'ascii' or 'binary', got {encoding!r}")
+    if suffix == ".obj" and encoding == "binary":
+        raise MeshError(f"{label}: OBJ is a text format; encoding='binary' is for PLY")
+    return suffix
 
 
 def _same_file(a: Path, b: Path) -> bool:

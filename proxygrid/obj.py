@@ -141,20 +141,9 @@ def _corners(label: str, tok: Tokens, lines: _Lines, n_vertices: int) -> _Corner
     offsets = np.cumsum(sizes) - sizes
     face_of = np.repeat(np.arange(len(faces)), sizes)
     token = lines.first[faces][face_of] + 1 + np.arange(len(face_of)) - offsets[face_of]
-    start, end = tok.start[token], tok.end[token]
-    slash = np.flatnonzero(tok.buf == ord("/"))
-    owner = np.searchsorted(start, slash, side="right") - 1
-    keep = (owner >= 0) & (slash < end[np.maximum(owner, 0)])
-    slash, owner = slash[keep], owner[keep]
-    n_slashes = np.bincount(owner, minlength=len(start))
-    nth = np.arange(len(owner)) - np.searchsorted(owner, owner)
-    cut = [end.copy(), end.copy()]
-    for k in (0, 1):
-        cut[k][owner[nth == k]] = slash[nth == k]
-    part_start = np.column_stack([start, cut[0] + 1, cut[1] + 1]).ravel()
-    part_end = np.column_stack([cut[0], cut[1], end]).ravel()
+    part_start, part_end, n_slashes = _corner_parts(tok, token)
     given = np.flatnonzero(part_end > part_start)  # parts, corner by corner, in file order
-    index = np.full(3 * len(start), -1, dtype=np.int64)
+    index = np.full(len(part_start), -1, dtype=np.int64)
     problems = []  # (corner * 8 + stage, message): the first in the file wins
 
     def at(corner: int) -> str:
@@ -192,7 +181,10 @@ def _corners(label: str, tok: Tokens, lines: _Lines, n_vertices: int) -> _Corner
             message = f"refers to {what} 0; OBJ counts from 1"
         else:
             have = totals[w] if values[w] > 0 else before[w]
-            message = f"refers to {what} {values[w]}, but the file has {have} {whats}"
+            shown = values[w]
+            if abs(shown) >= np.iinfo(np.int64).max:  # too large for int64: say it as written
+                shown = tok.buf[part_start[read[w]] : part_end[read[w]]].tobytes().decode()
+            message = f"refers to {what} {shown}, but the file has {have} {whats}"
         problems.append((read[w] // 3 * 8 + 2 + read[w] % 3, f"{at(read[w] // 3)} {message}"))
     if problems:
         raise MeshError(min(problems)[1])
@@ -200,6 +192,23 @@ def _corners(label: str, tok: Tokens, lines: _Lines, n_vertices: int) -> _Corner
     index = index.reshape(-1, 3)
     form = np.bincount(face_of, weights=np.count_nonzero(index >= 0, axis=1), minlength=len(faces))
     return _Corners(index[:, 0], index[:, 1], index[:, 2], sizes, form.astype(np.int64), lines.line[faces])
+
+
+def _corner_parts(tok: Tokens, token: NDArray[np.int64]) -> tuple[NDArray, NDArray, NDArray]:
+    """The byte ranges of the three parts v/vt/vn of each corner token (3 per corner, empty where
+    not written), and the slashes each corner has."""
+    start, end = tok.start[token], tok.end[token]
+    slash = np.flatnonzero(tok.buf == ord("/"))
+    owner = np.searchsorted(start, slash, side="right") - 1
+    keep = (owner >= 0) & (slash < end[np.maximum(owner, 0)])
+    slash, owner = slash[keep], owner[keep]
+    nth = np.arange(len(owner)) - np.searchsorted(owner, owner)
+    cut = [end.copy(), end.copy()]
+    for k in (0, 1):
+        cut[k][owner[nth == k]] = slash[nth == k]
+    part_start = np.column_stack([start, cut[0] + 1, cut[1] + 1]).ravel()
+    part_end = np.column_stack([cut[0], cut[1], end]).ravel()
+    return part_start, part_end, np.bincount(owner, minlength=len(start))
 
 
 def _assemble(tok: Tokens, lines: _Lines, corners: _Corners, v: NDArray, vt: NDArray | None,

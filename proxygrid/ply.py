@@ -112,12 +112,14 @@ def _header(label: str, data: bytes) -> _Header:
         if tokens[0] == "format" and len(tokens) >= 2:
             fmt = tokens[1]
         elif tokens[0] == "element" and len(tokens) == 3 and tokens[2].lstrip("+").isdigit():
+            if any(e[0] == tokens[1] for e in elements):
+                raise MeshError(f"{label}: the PLY header declares the element {tokens[1]!r} twice")
             elements.append((tokens[1], int(tokens[2]), []))
-        elif tokens[0] == "property" and elements and len(tokens) == 3 and tokens[1] in _TYPES:
-            elements[-1][2].append((tokens[2], tokens[1], None))
-        elif (tokens[0] == "property" and elements and len(tokens) == 5 and tokens[1] == "list"
-              and tokens[2] in _TYPES and tokens[3] in _TYPES):
-            elements[-1][2].append((tokens[4], tokens[3], tokens[2]))
+        elif tokens[0] == "property" and elements and (prop := _property(tokens)) is not None:
+            if any(p[0] == prop[0] for p in elements[-1][2]):
+                raise MeshError(f"{label}: the PLY header declares the {elements[-1][0]} property "
+                                f"{prop[0]!r} twice")
+            elements[-1][2].append(prop)
         elif tokens[0] in ("element", "property"):
             raise MeshError(f"{label}: bad PLY header line {line.strip()!r}")
     if fmt not in _FORMATS:
@@ -134,6 +136,15 @@ def _header(label: str, data: bytes) -> _Header:
         _Element(name, rows, [_Property(p, dtype(t), dtype(c)) for p, t, c in props])
         for name, rows, props in elements
     ])
+
+
+def _property(tokens: list[str]) -> tuple[str, str, str | None] | None:
+    """(name, type, list length type or None) of a header line 'property ...', None if malformed."""
+    if len(tokens) == 3 and tokens[1] in _TYPES:
+        return tokens[2], tokens[1], None
+    if len(tokens) == 5 and tokens[1] == "list" and tokens[2] in _TYPES and tokens[3] in _TYPES:
+        return tokens[4], tokens[3], tokens[2]
+    return None
 
 
 def _read_ascii(label: str, header: _Header, body: bytes) -> dict[str, dict[str, _Column]]:

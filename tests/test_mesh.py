@@ -577,7 +577,8 @@ def test_save_bad_vertices(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.parametrize(("suffix", "writer"), [(".ply", "proxygrid.ply.write_ply"), (".obj", "proxygrid.obj.write_obj")])
+@pytest.mark.parametrize(("suffix", "writer"), [(".ply", "proxygrid.ply.write_ply"),
+                                                (".obj", "proxygrid.obj.write_obj")])
 def test_failed_write_leaves_no_temp_file(tmp_path, monkeypatch, suffix, writer):
     mesh = real("suzanne.obj")
     target = tmp_path / f"out{suffix}"
