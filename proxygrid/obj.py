@@ -65,7 +65,19 @@ class _Corners(NamedTuple):
 
 
 def read_obj(label: str, data: bytes) -> MeshArrays:
-    """The mesh in the OBJ text `data`; `label` names the file in errors.
+    """The mesh in an OBJ file.
+
+    Parameters
+    ----------
+    label : str
+        Names the file in errors.
+    data : bytes
+        The file's contents.
+
+    Returns
+    -------
+    MeshArrays
+        Vertices, triangles, UVs and normals (None where the file has none), checked.
 
     Raises
     ------
@@ -200,7 +212,7 @@ def _corner_parts(tok: Tokens, token: NDArray[np.int64]) -> tuple[NDArray, NDArr
     start, end = tok.start[token], tok.end[token]
     slash = np.flatnonzero(tok.buf == ord("/"))
     owner = np.searchsorted(start, slash, side="right") - 1
-    keep = (owner >= 0) & (slash < end[np.maximum(owner, 0)])
+    keep = (owner >= 0) & (slash < np.append(end, 0)[np.maximum(owner, 0)])
     slash, owner = slash[keep], owner[keep]
     nth = np.arange(len(owner)) - np.searchsorted(owner, owner)
     cut = [end.copy(), end.copy()]
@@ -267,7 +279,8 @@ def _face_lines(mesh: Mesh) -> str:
 
 
 def write_obj(fh: IO[bytes], mesh: Mesh, vertices: NDArray, normals: NDArray) -> None:
-    """Write `mesh` with positions `vertices` (n, 3) and vertex normals `normals` (n, 3) as OBJ."""
+    """Write `mesh` as OBJ to `fh`, with positions `vertices` (n, 3) and vertex normals `normals`
+    (n, 3) in its vertex order, its UVs (if any) and its triangles."""
     out = [f"# proxygrid: {len(vertices)} vertices, {len(mesh.faces)} triangles\n",
            f"o {mesh.name}\n", text_rows("v ", np.asarray(vertices, dtype=np.float64))]
     if mesh.uv is not None:

@@ -78,7 +78,19 @@ class _Column(NamedTuple):
 
 
 def read_ply(label: str, data: bytes) -> MeshArrays:
-    """The mesh in the PLY file contents `data`; `label` names the file in errors.
+    """The mesh in a PLY file.
+
+    Parameters
+    ----------
+    label : str
+        Names the file in errors.
+    data : bytes
+        The file's contents.
+
+    Returns
+    -------
+    MeshArrays
+        Vertices, triangles, UVs and normals (None where the file has none), checked.
 
     Raises
     ------
@@ -206,13 +218,16 @@ def _ascii_element(label: str, element: _Element, values: NDArray, first: NDArra
         at = first + used
         short |= used >= width
         if p.count is None:
-            columns[p.name] = _Column(values[np.minimum(at, last)].astype(p.type), None)
+            columns[p.name] = _Column(_typed(where, p, values[np.minimum(at, last)], None, row), None)
             used += 1
             continue
-        counts = np.where(used < width, _counts(values[np.minimum(at, last)]), 0)
+        counts = _counts(values[np.minimum(at, last)])
+        over = (counts < 0) | (counts >= width - used)  # not a length, or longer than the row
+        short |= over
+        counts[over] = 0
         spans = np.cumsum(counts) - counts
         items = np.repeat(at + 1, counts) + np.arange(int(counts.sum())) - np.repeat(spans, counts)
-        columns[p.name] = _Column(values[np.minimum(items, last)].astype(p.type), counts)
+        columns[p.name] = _Column(_typed(where, p, values[np.minimum(items, last)], counts, row), counts)
         used += 1 + counts
     wrong = np.flatnonzero(short | (used != width))
     if len(wrong):
@@ -220,6 +235,18 @@ def _ascii_element(label: str, element: _Element, values: NDArray, first: NDArra
         raise MeshError(f"{where} {i} (data line {row + i + 1}) has {width[i]} values, which do not "
                         f"match its properties ({', '.join(p.name for p in props)})")
     return columns
+
+
+def _typed(where: str, prop: _Property, values: NDArray, counts: NDArray | None, row: int) -> NDArray:
+    """`values` in the property's type (truncated toward zero for integers, as numpy casts); a
+    MeshError naming the row if an integer property holds NaN or inf."""
+    if prop.type.kind in "iu":
+        bad = np.flatnonzero(~np.isfinite(values))
+        if len(bad):
+            i = int(bad[0] if counts is None else np.searchsorted(np.cumsum(counts), bad[0], side="right"))
+            raise MeshError(f"{where} {i} (data line {row + i + 1}): {prop.name} holds {values[bad[0]]}, "
+                            "not an integer")
+    return values.astype(prop.type)
 
 
 def _counts(values: NDArray) -> NDArray[np.int64]:
@@ -273,6 +300,8 @@ def _row_dtype(element: _Element, body: bytes, offset: int) -> tuple[np.dtype | 
             return None, lengths
         else:
             n = int(np.frombuffer(body, dtype=p.count, count=1, offset=at)[0])
+            if n < 0 or at + p.count.itemsize + n * p.type.itemsize > len(body):
+                return None, lengths  # not a length, or a first row longer than the file
         lengths[j] = n
         fields += [(f"n{j}", p.count), (f"p{j}", p.type, (n,))]
         at += p.count.itemsize + n * p.type.itemsize
@@ -333,8 +362,12 @@ def _mesh(label: str, header: _Header, elements: dict[str, dict[str, _Column]]) 
         raise MeshError(f"{label}: face {odd[0]} has {sizes[odd[0]]} corners but {texcoord.counts[odd[0]]} "
                         "texcoord values (two per corner)")
     corner_uv = texcoord.values.reshape(-1, 2)
+    infinite = np.flatnonzero(~np.isfinite(corner_uv).all(axis=1))
+    if len(infinite):
+        f = np.searchsorted(np.cumsum(sizes), infinite[0], side="right")
+        raise MeshError(f"{label}: face {f} has a texcoord that is not finite {tuple(corner_uv[infinite[0]])}")
     # one UV per distinct value to 8 digits, numbered and rounded as trimesh.grouping does it
-    digits = np.round(corner_uv * 10**_UV_DIGITS - 1e-6).astype(np.int64)
+    digits = np.round(np.clip(corner_uv * 10**_UV_DIGITS - 1e-6, -9e18, 9e18)).astype(np.int64)
     _, first, uv_id = np.unique(digits[:, ::-1], axis=0, return_index=True, return_inverse=True)
     corner_vertex, (pick, pick_uv) = split_corners(corners, uv_id.reshape(-1))
     return MeshArrays(
@@ -353,8 +386,9 @@ def _scalars(columns: dict[str, _Column], names: tuple[str, ...]) -> NDArray[np.
 
 
 def write_ply(fh: IO[bytes], mesh: Mesh, vertices: NDArray, normals: NDArray, *, binary: bool) -> None:
-    """Write `mesh` with positions `vertices` (n, 3) and vertex normals `normals` (n, 3) as PLY:
-    double x y z nx ny nz (s t) per vertex, uchar/int triangle lists."""
+    """Write `mesh` as PLY to `fh` (binary little endian or ASCII), with positions `vertices` (n, 3)
+    and vertex normals `normals` (n, 3) in its vertex order: double x y z nx ny nz (s t) per vertex,
+    uchar/int triangle lists."""
     columns = [vertices, normals] + ([mesh.uv] if mesh.uv is not None else [])
     names = ["x", "y", "z", "nx", "ny", "nz"] + (["s", "t"] if mesh.uv is not None else [])
     table = np.column_stack(columns).astype(np.float64)

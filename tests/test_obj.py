@@ -141,6 +141,7 @@ BAD = {
     "v 0 0 0\nv 1 0 0\nf 1 2 -3\nv 0 1 0\n": "face 1 (line 3) refers to vertex -3, but the file has 2 vertices",
     "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 99999999999999999999\n": "refers to vertex 99999999999999999999, but",
     "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf\n": "face 2 (line 5) has 0 corners; a face needs 3",
+    "v 0 0 0\nf\n/1 2 3\n": "face 1 (line 2) has 0 corners; a face needs 3",
     "# only\n# comments\n": "not an OBJ mesh: no vertex ('v') or face ('f') lines",
     "v 0 0 0\n": "the file has 1 vertices but no faces",
 }

@@ -154,6 +154,11 @@ BAD = {
         "face 0 (data line 10) has 4 values, which do not match its properties (vertex_indices, flags)",
     ascii_ply([[0, 1, 2]], rows="three 0 1 2\n"): "face 0 (data line 10): 'three' is not a number",
     ascii_ply([[0, 1, 2], [1, 2]]): "face 1 has 2 corners; a face needs 3",
+    ascii_ply([[0, 1, 2]], rows="3 0 nan 2\n"): "face 0 (data line 10): vertex_indices holds nan, not an integer",
+    ascii_ply([[0, 1, 2]], V[:3], face_props=TEXCOORD, rows="3 0 1 2 6 0 0 1 0 inf 1\n"):
+        "face 0 has a texcoord that is not finite",
+    binary_ply([[0, 1, 2]], V[:3], count="i4")[:-16] + np.array([2**30, 0, 1, 2], "<i4").tobytes():
+        "the binary PLY face data does not match its header",  # a list longer than the file
     ascii_ply([[0, 1], [1, 2]]): "the file has vertices but no faces",
 }
 
