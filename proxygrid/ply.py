@@ -9,7 +9,7 @@ the ASCII text, a structured dtype over the binary bytes; no Python loop over ro
   per-corner ``texcoord`` list (u, v for each corner). Other elements and properties are read past.
 - Vertices are kept as stored. Per-corner texcoords split a position that carries several UVs into
   one vertex per distinct position/UV pair (UVs compared to 1e-8), numbered as trimesh numbers them
-  (`split_corners`), so that loading stays what it was.
+  (`split_corners`), so that loading stays what it was; each copy keeps its position's normal.
 - Faces: the triangles, then every quad's (a, b, c), then every quad's (c, d, a), then the fans
   (a, i, i + 1) of larger polygons (`triangulate`, trimesh's order).
 - In a binary file a list has one length per element, that of its first row (as trimesh reads it);
