@@ -65,19 +65,12 @@ class _Corners(NamedTuple):
 
 
 def read_obj(label: str, data: bytes) -> MeshArrays:
-    """The mesh in an OBJ file.
-
-    Parameters
-    ----------
-    label : str
-        Names the file in errors.
-    data : bytes
-        The file's contents.
+    """The mesh in the OBJ text `data` (the file's bytes); `label` names the file in messages.
 
     Returns
     -------
     MeshArrays
-        Vertices, triangles, UVs and normals (None where the file has none), checked.
+        Vertices, triangles, and UVs and normals where every corner has one (else None).
 
     Raises
     ------

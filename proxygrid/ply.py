@@ -78,19 +78,12 @@ class _Column(NamedTuple):
 
 
 def read_ply(label: str, data: bytes) -> MeshArrays:
-    """The mesh in a PLY file.
-
-    Parameters
-    ----------
-    label : str
-        Names the file in errors.
-    data : bytes
-        The file's contents.
+    """The mesh in the PLY file contents `data`, ASCII or binary; `label` names the file in messages.
 
     Returns
     -------
     MeshArrays
-        Vertices, triangles, UVs and normals (None where the file has none), checked.
+        The stored vertices (split where per-corner texcoords differ), triangles, UVs, normals.
 
     Raises
     ------
