@@ -105,7 +105,7 @@ def _frames(scene: Any, job: Job) -> Iterator[Any]:
 
 def _write_frames(job: Job, scene: Any, name: str, targets: list[Path], held: HeldFrames | None) -> Any:
     """Compute and write the frames; (their records, seconds writing), or None when interrupted."""
-    from .meshio import save_mesh
+    from .mesh import save_mesh
 
     records: list[dict[str, Any]] = []
     writing = 0.0

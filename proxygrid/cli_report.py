@@ -129,7 +129,7 @@ def _plain(value: Any) -> Any:
 
 def write_json(path: Path, report: dict[str, Any]) -> None:
     """Write ``report`` to ``path`` atomically, as indented JSON."""
-    from .meshio import _write_atomic
+    from ._atomic import write_atomic as _write_atomic
 
     text = json.dumps(report, indent=2, default=_plain, allow_nan=False) + "\n"
     try:

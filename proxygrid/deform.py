@@ -8,7 +8,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from ._errors import ProxygridError
-from .meshio import load_mesh
+from .mesh import load_mesh
 from .model import Force, Material
 from .pipeline import GridOptions, check_forces_fit, static_path
 from .registry import DEFAULT_PROJECTION, DEFAULT_REGION, ProjectionName, RegionName

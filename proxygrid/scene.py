@@ -35,7 +35,7 @@ from ._tolerances import REST_TOL, SETTLE_TOL, SUBSTEP_ROUNDOFF, WAKE_TOL
 from ._validate import frame_number, positive_number
 from .frames import Frame, FrameArrays
 from .grid import ProxyGrid
-from .meshio import Mesh, load_mesh
+from .mesh import Mesh, load_mesh
 from .model import Force, ForceState, Material
 from .pipeline import GridOptions, build_grids, check_forces_fit, static_path
 from .plastic import plastic_flow
