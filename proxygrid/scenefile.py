@@ -54,13 +54,14 @@ from typing import Any, Literal
 
 from . import _validate
 from ._errors import ProxygridError, SceneError
+from .mesh import MESH_SUFFIXES
 from .model import MATERIAL_FIELDS, Force, Material
 from .registry import DEFAULT_FORCE_KIND, DEFAULT_REGION, FORCE_KINDS, REGIONS, kinds_with, projection_names
 
 __all__ = ["FORMATS", "Output", "SceneFile", "SceneSpec", "load_scene", "read_scene_file"]
 
 #: Output file formats, as written by `save_mesh`.
-FORMATS = ("obj", "ply")
+FORMATS = tuple(suffix.lstrip(".") for suffix in MESH_SUFFIXES)
 
 TOP_KEYS = ("mesh", "frames", "fps", "dt", "start_frame", "scheme", "material", "force", "grid", "output", "render")
 FORCE_KEYS = ("center", "direction", "magnitude", "force_radius", "deform_radius", "kind", "end")
