@@ -28,12 +28,14 @@ Only numpy and scipy are imported.
 from ._errors import SolverError
 from .coefficients import Coefficients
 from .curved_edge import RAYS, EdgeFractions, edge_fractions_circle, edge_fractions_ellipse
+from .metric import Metric, metric_from_nodes
 from .operators import Operator, assemble, full_grid_operator
 from .stepper import Stepper, static_solve
 
 __all__ = [
     "Coefficients",
     "EdgeFractions",
+    "Metric",
     "Operator",
     "RAYS",
     "SolverError",
@@ -42,5 +44,6 @@ __all__ = [
     "edge_fractions_circle",
     "edge_fractions_ellipse",
     "full_grid_operator",
+    "metric_from_nodes",
     "static_solve",
 ]

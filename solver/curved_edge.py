@@ -43,6 +43,7 @@ import scipy.sparse as sp
 from . import _validate as check
 from ._errors import SolverError
 from .coefficients import Coefficients
+from .metric import Reach
 
 #: The eight rays (di, dj) of ``edge[..., r]``: the four axis arms, then the four diagonals.
 RAYS = ((-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1))
@@ -169,19 +170,25 @@ def check_edge(edge: Any, mask: np.ndarray) -> np.ndarray | None:
 
 
 def edge_correction(
-    shape: tuple[int, int], h: float, coefficients: Coefficients, mask: np.ndarray, edge: np.ndarray
+    shape: tuple[int, int],
+    h: float,
+    coefficients: Coefficients,
+    mask: np.ndarray,
+    edge: np.ndarray,
+    *,
+    reach: Reach | None = None,
 ) -> sp.csr_matrix | None:
     """What the curved-edge ghosts add to the plain-rule K (None when every read theta is 1).
 
     For each active node A and ray e with a fixed first node and theta < 1, the ghosts at A + e and
     (axis rays) A + 2 e replace the plain rule's 0 and mirror ``q_A``; the rows that read them are A
     (reaches of one and two steps) and, for axis rays, the node A - e (a two-step reach onto A + e).
+    Each read is weighted by the reading row's own entry at that offset (``reach``: the flat stencil's
+    constants by default, a metric operator's rows otherwise).
     """
     m, n = shape
-    b, c, d = coefficients.b, coefficients.c, coefficients.d
-    # stencil weights (before / h^4) of the one- and two-step reaches along each ray
-    reach1 = (-4 * b - 2 * c, -4 * b - 2 * c, -4 * d - 2 * c, -4 * d - 2 * c, c, c, c, c)
-    reach2 = (b, b, d, d, 0.0, 0.0, 0.0, 0.0)
+    if reach is None:
+        reach = Reach(shape, coefficients)
     local = np.full((m, n), -1, dtype=np.int64)
     local[mask] = np.arange(int(mask.sum()))
     ii, jj = np.nonzero(mask)
@@ -207,18 +214,21 @@ def edge_correction(
         tf = np.maximum(t, THETA_FRONT)
         alpha1 = np.where(has, 0.0, (1 - tf) ** 2 / tf**2)
         beta1 = np.where(has, (1 - t) ** 2 / (1 + t) ** 2, 0.0)
-        w1, w2 = reach1[r], reach2[r]
+        # the rows' weights (times h^4) one step on, and (axis rays) two steps on
+        w1 = reach.weight(pi, pj, di, dj)
         add(a, a, w1 * alpha1)
         add(a, behind, w1 * beta1)
-        if w2:
+        if r < 4:
+            w2 = reach.weight(pi, pj, 2 * di, 2 * dj)
+            w2_behind = reach.weight(pi - di, pj - dj, 2 * di, 2 * dj)
             # two steps on: the front ghost, the mirror q_A at theta = 1, which the plain rule put in
             # (the front quadratic through A blended, away from theta = 1, into the cubic through A and B)
             kappa = np.where(has, np.clip((1 - t) / CUBIC_RAMP, 0.0, 1.0), 0.0)
             add(a, a, w2 * ((2 - t) ** 2 / t**2 * (1 + 2 * kappa) - 1.0))
             add(a, behind, w2 * (-2 * kappa) * (2 - t) ** 2 / (1 + t) ** 2)
             # the node behind reaches A + e in two steps: it reads the one-step ghost there
-            add(behind, a, w2 * alpha1)
-            add(behind, behind, w2 * beta1)
+            add(behind, a, w2_behind * alpha1)
+            add(behind, behind, w2_behind * beta1)
     if not rows:
         return None
     count = int(mask.sum())

@@ -16,6 +16,7 @@ import scipy.sparse as sp
 
 from .coefficients import Coefficients
 from .curved_edge import check_edge, edge_correction
+from .metric import Metric, Reach, check_metric, padded_operator
 
 #: The four sides in the order of the slopes (su0, su1, sv0, sv1): (axis, step).
 SIDES = ((0, -1), (0, +1), (1, -1), (1, +1))
@@ -34,6 +35,9 @@ class Operator(NamedTuple):
         Whether the node's neighbour toward -u, +u, -v, +v is fixed (a ghost is read there).
     shape : (M, N)
     mask : (M, N) bool
+    ghost_weights : (n, 4) float or None
+        With a metric, the weight (times h^4) with which each row reads the ghost across each side
+        toward -u, +u, -v, +v: its entry two steps on (b or d on the flat grid). None on the flat grid.
     """
 
     K: sp.csr_matrix
@@ -41,6 +45,7 @@ class Operator(NamedTuple):
     ghosts: np.ndarray
     shape: tuple[int, int]
     mask: np.ndarray
+    ghost_weights: np.ndarray | None = None
 
 
 def fourth_difference(n: int) -> sp.csr_matrix:
@@ -53,8 +58,19 @@ def second_difference(n: int) -> sp.csr_matrix:
     return sp.diags([1.0, -2.0, 1.0], [-1, 0, 1], shape=(n, n), format="csr")
 
 
-def full_grid_operator(shape: tuple[int, int], h: float, coefficients: Coefficients) -> sp.csr_matrix:
-    """``(b D4u + c D2u D2v + d D4v) / h^4`` on every node of the M x N grid, C order."""
+def full_grid_operator(
+    shape: tuple[int, int], h: float, coefficients: Coefficients, *, metric: Metric | None = None
+) -> sp.csr_matrix:
+    """``(b D4u + c D2u D2v + d D4v) / h^4`` on every node of the M x N grid, C order.
+
+    With a ``metric``, ``(b A_u A_u + (c/2) (A_u A_v + A_v A_u) + d A_v A_v) / h^4`` (``solver.metric``);
+    the rows of the outer ring (never active) read the metric extrapolated beyond the grid.
+    """
+    if metric is not None:
+        m, n = shape
+        metric = check_metric(metric, (m, n))
+        inner = Reach(shape, coefficients).padded_index(*np.divmod(np.arange(m * n), n))
+        return (padded_operator(metric, coefficients) / h**4).tocsr()[inner][:, inner]
     m, n = shape
     im, in_ = sp.identity(m, format="csr"), sp.identity(n, format="csr")
     k = (
@@ -66,7 +82,13 @@ def full_grid_operator(shape: tuple[int, int], h: float, coefficients: Coefficie
 
 
 def assemble(
-    shape: tuple[int, int], h: float, coefficients: Coefficients, mask: np.ndarray, *, edge: np.ndarray | None = None
+    shape: tuple[int, int],
+    h: float,
+    coefficients: Coefficients,
+    mask: np.ndarray,
+    *,
+    edge: np.ndarray | None = None,
+    metric: Metric | None = None,
 ) -> Operator:
     """Assemble K on the active nodes of ``mask`` with the clamping and ghost rule of DESIGN.md.
 
@@ -81,6 +103,9 @@ def assemble(
     edge : (M, N, 8) float, optional
         Where a curved clamped edge crosses the stencil rays (see ``solver.curved_edge``): theta in
         (0, 1] wherever a ray's first node is fixed. None (or theta = 1 everywhere) is the plain rule.
+    metric : Metric, optional
+        The surface's metric on the grid (``solver.metric``): K is then the surface operator, the
+        ghosts read with each row's own weights. None (or ``Metric.identity``) is the flat stencil.
 
     Returns
     -------
@@ -89,48 +114,58 @@ def assemble(
     Raises
     ------
     SolverError
-        When ``edge`` has the wrong shape or a theta outside (0, 1] where it is read.
+        When ``edge`` has the wrong shape or a theta outside (0, 1] where it is read, or ``metric``
+        a field of the wrong shape or a value that is not finite and > 0.
     """
     edge = check_edge(edge, mask)
+    metric = check_metric(metric, tuple(shape))
     m, n = shape
     index = np.flatnonzero(mask.ravel())
     count = index.size
     local = np.full(m * n, -1, dtype=np.int64)
     local[index] = np.arange(count)
-    k = full_grid_operator(shape, h, coefficients)[index][:, index]
-
     ii, jj = np.divmod(index, n)
+    reach = Reach((m, n), coefficients, metric)
+    if reach.matrix is None:
+        k = full_grid_operator(shape, h, coefficients)[index][:, index]
+    else:
+        padded = reach.padded_index(ii, jj)
+        k = (reach.matrix / h**4).tocsr()[padded][:, padded]
+
     ghosts = np.zeros((count, 4), dtype=bool)
+    weights = np.zeros((count, 4))
     diag = np.zeros(count)
     rows, cols, vals = [], [], []
     for side, (axis, step) in enumerate(SIDES):
-        coef = (coefficients.b if axis == 0 else coefficients.d) / h**4
-        i1 = ii + (step if axis == 0 else 0)
-        j1 = jj + (step if axis == 1 else 0)
-        fixed = ~mask[i1, j1]
+        di, dj = (step, 0) if axis == 0 else (0, step)
+        # the row's two-step reach across the side: b/h^4 or d/h^4 on the flat grid
+        weights[:, side] = reach.weight(ii, jj, 2 * di, 2 * dj)
+        coef = weights[:, side] / h**4
+        fixed = ~mask[ii + di, jj + dj]
         ghosts[:, side] = fixed
-        diag[fixed] += coef
+        diag[fixed] += coef[fixed]
         # a two-step reach across a fixed neighbour onto an active node reads the ghost instead
-        i2 = ii + (2 * step if axis == 0 else 0)
-        j2 = jj + (2 * step if axis == 1 else 0)
+        i2, j2 = ii + 2 * di, jj + 2 * dj
         inside = fixed & (i2 >= 0) & (i2 < m) & (j2 >= 0) & (j2 < n)
         far = np.where(inside, np.clip(i2, 0, m - 1) * n + np.clip(j2, 0, n - 1), 0)
         far_local = np.where(inside, local[far], -1)
         hit = far_local >= 0
         rows.append(np.flatnonzero(hit))
         cols.append(far_local[hit])
-        vals.append(np.full(int(hit.sum()), -coef))
+        vals.append(-coef[hit])
     correction = sp.coo_matrix(
         (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(count, count)
     )
     k = (k + sp.diags(diag) + correction).tocsr()
     if edge is not None:
-        curved = edge_correction((m, n), h, coefficients, mask, edge)
+        curved = edge_correction((m, n), h, coefficients, mask, edge, reach=reach)
         if curved is not None:
             k = (k + curved).tocsr()
     k.eliminate_zeros()
     k.sort_indices()
-    return Operator(K=k, index=index, ghosts=ghosts, shape=(m, n), mask=mask)
+    return Operator(
+        K=k, index=index, ghosts=ghosts, shape=(m, n), mask=mask, ghost_weights=None if metric is None else weights
+    )
 
 
 def slope_load(
@@ -144,11 +179,16 @@ def slope_load(
     """The right-hand side g (n, k) that the ghosts' slope terms add: ``K q = f + g``.
 
     For a fixed neighbour toward side s the ghost is ``q[p] - 2 h s n``, so the node's row gains
-    ``2 coef s n / h^3`` on the right, with coef = b on the u sides and d on the v sides.
+    ``2 coef s n / h^3`` on the right, with coef = b on the u sides and d on the v sides; with a metric,
+    coef is the row's own ghost weight (``operator.ghost_weights``). The slope is per unit
+    of grid length (d q / d u across the u sides), as the ghost is.
     """
     g = np.zeros((operator.index.size, k))
     if normal is None or not np.any(slopes):
         return g
+    if operator.ghost_weights is not None:
+        weight = (operator.ghosts * (2.0 * operator.ghost_weights * slopes / h**3)).sum(axis=1)
+        return weight[:, None] * normal[None, :]
     coef = np.array([coefficients.b, coefficients.b, coefficients.d, coefficients.d])
     weight = operator.ghosts.astype(float) @ (2.0 * coef * slopes / h**3)
     return weight[:, None] * normal[None, :]

@@ -12,6 +12,7 @@ import scipy.sparse.linalg as spla
 from . import _validate as check
 from ._errors import SolverError
 from .coefficients import Coefficients
+from .metric import Metric, check_metric
 from .operators import Operator, assemble, slope_load
 
 Scheme = Literal["euler", "newmark"]
@@ -68,6 +69,10 @@ class Stepper:
         neighbour on that ray is fixed (``solver.curved_edge``; ``edge_fractions_ellipse`` makes it).
         None is the plain rule. Not combined with nonzero slopes. K is then not symmetric; the energy
         is that of its symmetric part.
+    metric : Metric, optional
+        The surface's metric on the grid (``solver.metric``): K is the surface operator (for the plate,
+        D times the surface bilaplacian). The load, density and damping are per unit surface area, so
+        mass and damping stay the identity shift. Fixed for the life of the stepper. None: flat.
 
     Notes
     -----
@@ -91,6 +96,7 @@ class Stepper:
         backend: Backend = "sparse",
         *,
         edge: Any = None,
+        metric: Metric | None = None,
     ) -> None:
         self.shape = check.grid_shape(shape)
         self.h = check.positive("h", h)
@@ -111,13 +117,16 @@ class Stepper:
         self.slopes, self.normal = check.slopes_and_normal(slopes, normal, self.k)
         self.mask = check.active_mask(active, self.shape)
         self.edge = check.edge_with_slopes(edge, self.mask, self.slopes)
+        self.metric = check_metric(metric, self.shape)
         self.scheme: str = scheme
         self.backend: str = backend
         self.coefficients = coefficients
         self.factorizations = 0
         self.solves = 0
         self._factors: OrderedDict[tuple, Any] = OrderedDict()
-        self.operator: Operator = assemble(self.shape, self.h, coefficients, self.mask, edge=self.edge)
+        self.operator: Operator = assemble(
+            self.shape, self.h, coefficients, self.mask, edge=self.edge, metric=self.metric
+        )
         self._g = slope_load(self.operator, self.h, coefficients, self.slopes, self.normal, self.k)
         if backend == "sparse":
             self._factor()
@@ -239,7 +248,7 @@ class Stepper:
         self._time_base, self._steps_at_base = self.time, self.steps_taken
         self.coefficients, self.dt = new_c, new_dt
         if stiffness_changed:
-            self.operator = assemble(self.shape, self.h, new_c, self.mask, edge=self.edge)
+            self.operator = assemble(self.shape, self.h, new_c, self.mask, edge=self.edge, metric=self.metric)
             self._g = slope_load(self.operator, self.h, new_c, self.slopes, self.normal, self.k)
         if old_rho == 0 and new_c.density > 0:
             self._a = self._consistent_acceleration(np.zeros_like(self._q))
@@ -299,7 +308,7 @@ class Stepper:
 
     def _dense_solve(self, rhs: np.ndarray) -> np.ndarray:
         """The thesis's way: assemble the system afresh and solve it densely."""
-        op = assemble(self.shape, self.h, self.coefficients, self.mask, edge=self.edge)
+        op = assemble(self.shape, self.h, self.coefficients, self.mask, edge=self.edge, metric=self.metric)
         a = op.K.toarray()
         a[np.diag_indices_from(a)] += _mass_and_damping_shift(self.coefficients, self.dt, self.scheme)
         return np.linalg.solve(a, rhs)
@@ -314,6 +323,7 @@ def static_solve(
     active: Any = None,
     *,
     edge: Any = None,
+    metric: Metric | None = None,
 ) -> np.ndarray:
     """The equilibrium ``K q = f`` (t -> infinity) on a regular grid.
 
@@ -333,6 +343,8 @@ def static_solve(
         Unknown nodes (None: every inner node).
     edge : (M, N, 8) float, optional
         Where a curved clamped edge really is (see ``Stepper``); None is the plain rule.
+    metric : Metric, optional
+        The surface's metric on the grid (see ``Stepper``); None is the flat grid.
 
     Returns
     -------
@@ -356,7 +368,8 @@ def static_solve(
     s, nv = check.slopes_and_normal(slopes, normal, k)
     mask = check.active_mask(active, shape)
     e = check.edge_with_slopes(edge, mask, s)
-    op = assemble(shape, h, coefficients, mask, edge=e)
+    g_metric = check_metric(metric, shape)
+    op = assemble(shape, h, coefficients, mask, edge=e, metric=g_metric)
     g = slope_load(op, h, coefficients, s, nv, k)
     rhs = field.reshape(-1, k)[op.index] + g
     q = _factorize(op.K).solve(rhs)
