@@ -20,6 +20,23 @@ at the true edge (``solver.curved_edge``), second order where the staircase is f
 symmetric. theta = 1 everywhere is the rule above, bit for bit. ``edge_fractions_ellipse`` (and
 ``edge_fractions_circle``) make the mask and the fractions of an ellipse (a disc).
 
+Surface metric (optional, ``metric=``): on a curved piece (u, v) is a flattening, and the grid carries
+the surface's first fundamental form g (from the map's Jacobian). ``Metric`` holds its diagonal part,
+``inv_area = 1/sqrt g`` at the nodes, ``a_u = sqrt g g^11`` at the half-steps (i+1/2, j) and
+``a_v = sqrt g g^22`` at (i, j+1/2), at every node of the grid (off the surface the caller
+extrapolates); ``metric_from_nodes(g11, g22, det)`` averages node values to the half-steps. Then
+
+    (A_u w)[i, j] = inv_area[i, j] (a_u[i+1/2, j] (w[i+1, j] - w[i, j]) - a_u[i-1/2, j] (w[i, j] - w[i-1, j])) / h^2,
+    K = b A_u A_u + (c/2) (A_u A_v + A_v A_u) + d A_v A_v          (A_v likewise along v),
+
+on the same 13 points: for b = d = D, c = 2 D it is D (Laplace-Beltrami)^2, for anisotropic b, c, d
+the u and v directions are the grid's with lengths measured on the surface. The cross term
+``sqrt g g^12`` is dropped (the default maps are conformal: g_12 -> 0 under refinement). Ghosts, slopes
+and the curved edge read with each row's own weights; the slopes stay per unit of grid length. The
+load, density and damping are per unit surface area (mass and damping stay the identity shift); K is
+not symmetric, ``diag(sqrt g) K`` is (plain rule). g = I (``Metric.identity``) gives the flat K bit
+for bit.
+
 Schemes: backward Euler (default), Newmark average acceleration, and the static solve K q = f.
 
 Only numpy and scipy are imported.

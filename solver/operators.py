@@ -5,6 +5,16 @@ The operator is built from 1-D sparse pieces combined by Kronecker products on t
 restricted to the active nodes, then corrected where a two-step reach crosses a fixed neighbour:
 there the stencil reads the ghost ``q[p] - 2 h s n`` mirrored through that neighbour, which adds the
 reach's coefficient to the diagonal and ``2 coef s n / h^3`` to the right-hand side.
+
+With a surface metric (``solver.metric``) the full-grid operator is the surface's,
+``K = b A_u A_u + (c/2) (A_u A_v + A_v A_u) + d A_v A_v`` with ``A_u = diag(1/sqrt g) (d_u sqrt g g^11
+d_u)`` the conservative three-point rule (``sqrt g g^11`` sampled at the half-steps (i+1/2, j)) and A_v
+likewise; it is the composition of the two second differences (there is no five-point piece to
+assemble directly once the coefficients vary) and reads the same 13 points. The cross term
+``sqrt g g^12`` is left out: the default maps are conformal, where it vanishes under refinement. The
+clamping is the same rule with each row's own weights: a row reading a ghost two steps across a fixed
+neighbour adds its entry there (b/h^4 or d/h^4 on the flat grid) to its diagonal, and the slope term
+is that entry times ``2 h s n``. Without a metric (or with g = I) K is the flat one bit for bit.
 """
 
 from __future__ import annotations
@@ -132,6 +142,26 @@ def assemble(
         padded = reach.padded_index(ii, jj)
         k = (reach.matrix / h**4).tocsr()[padded][:, padded]
 
+    ghosts, weights, mirror = _mirror_ghosts(mask, ii, jj, local, reach, h)
+    k = (k + mirror).tocsr()
+    if edge is not None:
+        curved = edge_correction((m, n), h, coefficients, mask, edge, reach=reach)
+        if curved is not None:
+            k = (k + curved).tocsr()
+    k.eliminate_zeros()
+    k.sort_indices()
+    return Operator(
+        K=k, index=index, ghosts=ghosts, shape=(m, n), mask=mask, ghost_weights=None if metric is None else weights
+    )
+
+
+def _mirror_ghosts(
+    mask: np.ndarray, ii: np.ndarray, jj: np.ndarray, local: np.ndarray, reach: Reach, h: float
+) -> tuple[np.ndarray, np.ndarray, sp.csr_matrix]:
+    """The plain ghost rule: which sides are fixed, the rows' ghost weights (times h^4), and what the
+    mirror ghosts add to the restricted operator (to the diagonal, and minus the two-step entries)."""
+    m, n = mask.shape
+    count = ii.size
     ghosts = np.zeros((count, 4), dtype=bool)
     weights = np.zeros((count, 4))
     diag = np.zeros(count)
@@ -156,16 +186,7 @@ def assemble(
     correction = sp.coo_matrix(
         (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(count, count)
     )
-    k = (k + sp.diags(diag) + correction).tocsr()
-    if edge is not None:
-        curved = edge_correction((m, n), h, coefficients, mask, edge, reach=reach)
-        if curved is not None:
-            k = (k + curved).tocsr()
-    k.eliminate_zeros()
-    k.sort_indices()
-    return Operator(
-        K=k, index=index, ghosts=ghosts, shape=(m, n), mask=mask, ghost_weights=None if metric is None else weights
-    )
+    return ghosts, weights, (sp.diags(diag) + correction).tocsr()
 
 
 def slope_load(
