@@ -124,7 +124,7 @@ def _finite_positive(name: str, a: np.ndarray) -> None:
         first = tuple(int(x) for x in np.argwhere(bad)[0])
         raise SolverError(
             f"{name}: must be finite and > 0 everywhere (shape {a.shape}), {int(bad.sum())} value(s) are not; "
-            f"first {name}[{', '.join(map(str, first))}] = {a[first]!r}"
+            f"first {name}[{', '.join(map(str, first))}] = {float(a[first])!r}"
         )
 
 
@@ -184,6 +184,11 @@ def padded_operator(metric: Metric, coefficients) -> sp.csr_matrix:
     return k.tocsr()
 
 
+def padded_index(n: int, ii: np.ndarray, jj: np.ndarray) -> np.ndarray:
+    """Flat (C order) index on the padded (M+2) x (N+2) grid of the nodes (i, j) of the M x N grid."""
+    return (ii + 1) * (n + 2) + (jj + 1)
+
+
 class Reach:
     """The weights (times h^4) with which a row of the operator reads a node at a given offset.
 
@@ -201,14 +206,10 @@ class Reach:
         }
         self.matrix = None if metric is None else padded_operator(metric, coefficients)
 
-    def padded_index(self, ii: np.ndarray, jj: np.ndarray) -> np.ndarray:
-        """Flat index on the padded grid of nodes (i, j) of the grid."""
-        return (ii + 1) * (self.n + 2) + (jj + 1)
-
     def weight(self, ii: np.ndarray, jj: np.ndarray, di: int, dj: int) -> np.ndarray:
         """(len(ii),) the weights of rows (ii, jj) at the nodes (ii + di, jj + dj), times h^4."""
         if self.matrix is None:
             return np.full(np.shape(ii), self.flat.get((di, dj), 0.0))
-        rows = self.padded_index(ii, jj)
-        cols = self.padded_index(ii + di, jj + dj)
+        rows = padded_index(self.n, ii, jj)
+        cols = padded_index(self.n, ii + di, jj + dj)
         return np.asarray(self.matrix[rows, cols], dtype=float).reshape(-1)

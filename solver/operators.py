@@ -26,7 +26,7 @@ import scipy.sparse as sp
 
 from .coefficients import Coefficients
 from .curved_edge import check_edge, edge_correction
-from .metric import Metric, Reach, check_metric, padded_operator
+from .metric import Metric, Reach, check_metric, padded_index, padded_operator
 
 #: The four sides in the order of the slopes (su0, su1, sv0, sv1): (axis, step).
 SIDES = ((0, -1), (0, +1), (1, -1), (1, +1))
@@ -79,7 +79,7 @@ def full_grid_operator(
     if metric is not None:
         m, n = shape
         metric = check_metric(metric, (m, n))
-        inner = Reach(shape, coefficients).padded_index(*np.divmod(np.arange(m * n), n))
+        inner = padded_index(n, *np.divmod(np.arange(m * n), n))
         return (padded_operator(metric, coefficients) / h**4).tocsr()[inner][:, inner]
     m, n = shape
     im, in_ = sp.identity(m, format="csr"), sp.identity(n, format="csr")
@@ -139,7 +139,7 @@ def assemble(
     if reach.matrix is None:
         k = full_grid_operator(shape, h, coefficients)[index][:, index]
     else:
-        padded = reach.padded_index(ii, jj)
+        padded = padded_index(n, ii, jj)
         k = (reach.matrix / h**4).tocsr()[padded][:, padded]
 
     ghosts, weights, mirror = _mirror_ghosts(mask, ii, jj, local, reach, h)
