@@ -73,6 +73,7 @@ class Stepper:
         The surface's metric on the grid (``solver.metric``): K is the surface operator (for the plate,
         D times the surface bilaplacian). The load, density and damping are per unit surface area, so
         mass and damping stay the identity shift. Fixed for the life of the stepper. None: flat.
+        ``energy`` stays the unweighted grid sum (the conserved one would weigh each node by sqrt g).
 
     Notes
     -----
