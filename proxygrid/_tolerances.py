@@ -96,3 +96,8 @@ PLACEHOLDER_RADIUS = 1e-9
 UP_SIGHT_TOL = 1e-9
 """An explicit camera's up vector is along the line of sight when the length of its cross product
 with the view vector is <= UP_SIGHT_TOL times the product of their lengths."""
+
+# --------------------------------------------------------------------------- surface metric
+METRIC_FLAT_TOL = 1e-9
+"""A map whose first fundamental form is within this of the identity at every node is isometric (a
+flat piece): the grid keeps the flat stencil, bit for bit."""

@@ -18,6 +18,7 @@ import numpy as np
 import scipy.sparse as sp
 
 import transfer
+from solver import Metric
 
 from .flatten.piece import FlatPiece
 from ._tolerances import BOX_EDGE_TOL, GRID_FIT_TOL, SPHERE_EDGE_TOL
@@ -27,6 +28,7 @@ from .registry import FORCE_KINDS, REGIONS
 from .select import Piece
 from .shapes import distance_to_segment
 from .topology import border_edges, border_loops, vertex_normals
+from .surface_metric import node_metric
 from .true_edge import Lift, edge_fractions
 
 
@@ -80,6 +82,8 @@ class ProxyGrid:
     lift_faces: np.ndarray | None = None
     #: (q, p) sparse: a field on the piece's vertices at those of ``lift_uv`` (None: the same).
     lift_values: sp.csr_matrix | None = None
+    #: The surface's metric on the grid (`proxygrid.surface_metric`); None on a flat piece.
+    metric: Metric | None = None
 
     @property
     def h(self) -> float:
@@ -214,10 +218,11 @@ def layout(cut: Cut, flat: FlatPiece, states, *, region: str, resolution, spacin
     return transfer.Grid(origin=np.full(2, -(n - 1) / 2 * h), h=h, shape=(n, n)), half
 
 
-def lift_nodes(grid: transfer.Grid, cut: Cut, flat: FlatPiece) -> tuple[np.ndarray, np.ndarray]:
+def lift_nodes(grid: transfer.Grid, cut: Cut, flat: FlatPiece) -> tuple[np.ndarray, np.ndarray, Any]:
     """(M, N, 3) each node's rest position on the surface and (M, N, 3) its outward unit normal
     (the area-weighted vertex normals in the mesh's own winding, interpolated at the node, so the
-    field is smooth across faces), NaN off the patch."""
+    field is smooth across faces), NaN off the patch; and where the nodes were found (a
+    `transfer.Location` in the lift triangles)."""
     n, m = grid.shape
     loc, rest = _surface_at(grid.node_uv().reshape(-1, 2), flat.lift_uv, flat.lift_faces, flat.lift_points)
     points = cut.points[: cut.n_real]
@@ -228,7 +233,7 @@ def lift_nodes(grid: transfer.Grid, cut: Cut, flat: FlatPiece) -> tuple[np.ndarr
     nn = np.einsum("pk,pkd->pd", loc.bary[loc.inside], corners)
     node_normal = np.full((n * m, 3), np.nan)
     node_normal[loc.inside] = nn / np.maximum(np.linalg.norm(nn, axis=1, keepdims=True), np.finfo(float).tiny)
-    return rest.reshape(n, m, 3), node_normal.reshape(n, m, 3)
+    return rest.reshape(n, m, 3), node_normal.reshape(n, m, 3), loc
 
 
 def active_nodes(rest: np.ndarray, states, shapes) -> np.ndarray:
@@ -267,7 +272,8 @@ def build_grid(
     """Stage 4: lay the proxy grid over a flattened piece, lift its nodes, mark the active ones and
     find the true edge (DESIGN.md steps 3 and 4; the load, step 5, is `ProxyGrid.load`)."""
     grid, half = layout(cut, flat, states, region=region, resolution=resolution, spacing=spacing)
-    rest, node_normal = lift_nodes(grid, cut, flat)
+    rest, node_normal, loc = lift_nodes(grid, cut, flat)
+    metric = node_metric(grid.shape, loc, flat.lift_points, flat.lift_uv, flat.lift_faces)
     piece, edge = cut.piece, None
     if REGIONS[region].square:
         active = np.zeros(grid.shape, dtype=bool)
@@ -284,5 +290,5 @@ def build_grid(
         grid=grid, active=active, node_rest=rest, moved=piece.vertices[moved_local], W=None,
         normal=flat.normal, method=flat.method, uv=flat.uv, piece=piece, edge=edge,
         node_normal=node_normal, lift_uv=flat.lift_uv, lift_faces=flat.lift_faces,
-        lift_values=flat.lift_values,
+        lift_values=flat.lift_values, metric=metric,
     )

@@ -28,6 +28,7 @@ def solve_static(proxy: ProxyGrid, load: np.ndarray, coefficients: Coefficients,
         normal=proxy.normal,
         active=proxy.active,
         edge=proxy.edge_for(slopes),
+        metric=proxy.metric,
     )
 
 
@@ -50,4 +51,5 @@ def make_stepper(
         normal=proxy.normal,
         active=proxy.active,
         edge=proxy.edge_for(slopes),
+        metric=proxy.metric,
     )

@@ -60,7 +60,7 @@ STAGES = {
     "select": ("proxygrid.select",),
     "cut": ("proxygrid.cut",),
     "flatten": ("proxygrid.flatten",),
-    "grid": ("proxygrid.grid", "proxygrid.true_edge"),
+    "grid": ("proxygrid.grid", "proxygrid.true_edge", "proxygrid.surface_metric"),
     "solve": ("proxygrid.solve",),
     "transfer": ("proxygrid.writeback",),
 }

@@ -151,7 +151,7 @@ def test_bad_options_name_the_option(kwargs, words):
 
 
 def test_readme_scene_example(tmp_path):
-    """The README's Scene example: about 4.76e-05 left 20 frames after the release, 470 solves."""
+    """The README's Scene example: about 8.82e-05 left 20 frames after the release (4.76e-05 before the surface metric), 470 solves."""
     import proxygrid as pg
 
     mesh = pg.load_mesh("data/sheet.obj")
@@ -160,7 +160,7 @@ def test_readme_scene_example(tmp_path):
     scene = pg.Scene(mesh, pg.Material(density=1.0, damping=6.0), [finger], fps=24, dt=1 / 240)
     for frame in scene.frames(1, 48):
         pg.save_mesh(tmp_path / f"sheet.{frame.number:04d}.obj", mesh, frame.vertices)
-    assert abs(np.abs(frame.displacement).max() / 4.765e-05 - 1) < 0.02
+    assert abs(np.abs(frame.displacement).max() / 8.822e-05 - 1) < 0.02
     assert scene.summary()["solves"] == 470
     assert len(list(tmp_path.glob("sheet.*.obj"))) == 48
 
