@@ -45,8 +45,9 @@ class Projection:
     cut: bool
     #: A user may ask for it (the mean-value embedding is the last resort only).
     selectable: bool
-    #: Tried, after the requested map, when that one folds.
-    fallback: bool
+    #: Where it comes among the maps tried, after the requested one, when that one folds (None: not
+    #: a fallback).
+    fallback: int | None
     #: One line for help texts.
     summary: str
 
@@ -62,14 +63,14 @@ def _by_name(*entries):
 
 PROJECTIONS: dict[str, Projection] = _by_name(
     Projection("conformal", "proxygrid.flatten.lscm:conformal_uv", area_scaled=True, cut=True,
-               selectable=True, fallback=True, summary="least-squares conformal map (the default)"),
+               selectable=True, fallback=0, summary="least-squares conformal map (the default)"),
     Projection("planar", "proxygrid.flatten.planar:planar_uv", area_scaled=False, cut=True,
-               selectable=True, fallback=True, summary="projection on the fitted plane (fast, flat regions)"),
+               selectable=True, fallback=2, summary="projection on the fitted plane (fast, flat regions)"),
     Projection("boundary-first", "proxygrid.flatten.boundary_first:boundary_first_uv", area_scaled=False,
-               cut=False, selectable=True, fallback=False,
+               cut=False, selectable=True, fallback=1,
                summary="boundary-first conformal map (lengths kept where the surface leaves the sphere)"),
     Projection("mean-value", "proxygrid.flatten.mean_value:mean_value_uv", area_scaled=True, cut=True,
-               selectable=False, fallback=False, summary="mean-value embedding (the last resort: cannot fold)"),
+               selectable=False, fallback=None, summary="mean-value embedding (the last resort: cannot fold)"),
 )
 DEFAULT_PROJECTION: ProjectionName = "conformal"
 #: The map that cannot fold, tried after every other.
@@ -84,7 +85,8 @@ def projection_names() -> tuple[str, ...]:
 
 def flatten_order(requested: str) -> list[Projection]:
     """The maps to try for a requested projection: it, the fallbacks, then the last resort."""
-    rest = [p for n, p in PROJECTIONS.items() if p.fallback and n != requested]
+    rest = sorted((p for n, p in PROJECTIONS.items() if p.fallback is not None and n != requested),
+                  key=lambda p: p.fallback)
     return [PROJECTIONS[requested], *rest, PROJECTIONS[LAST_RESORT]]
 
 

@@ -31,13 +31,14 @@ from proxygrid.flatten import (
     orient_faces,
     planar,
 )
-from proxygrid.registry import PROJECTIONS
+from proxygrid.registry import PROJECTIONS, flatten_order
 
 # the submodules by name: the package's `lscm` and `planar` are the functions of the same name
 lscm_mod = importlib.import_module("proxygrid.flatten.lscm")
 planar_mod = importlib.import_module("proxygrid.flatten.planar")
 mean_value_mod = importlib.import_module("proxygrid.flatten.mean_value")
 geometry_mod = importlib.import_module("proxygrid.flatten.geometry")
+boundary_first_mod = importlib.import_module("proxygrid.flatten.boundary_first")
 
 
 # --------------------------------------------------------------------------- orient_faces
@@ -243,8 +244,12 @@ def test_a_folded_map_is_never_used(monkeypatch):
         uv[:, 0] = mid - np.abs(uv[:, 0] - mid)
         return uv
 
-    # The conformal map folds: the planar one is used.
+    # The conformal map folds: the boundary-first one is used; when that folds too, the planar one.
     monkeypatch.setattr(lscm_mod, "conformal_uv",
+                        lambda patch, center, spheres: fold(real(patch, lscm_mod.default_pins(patch))))
+    e = flatten(v, faces, center=center)
+    assert e.method == "boundary-first" and not e.flipped.any()
+    monkeypatch.setattr(boundary_first_mod, "boundary_first_uv",
                         lambda patch, center, spheres: fold(real(patch, lscm_mod.default_pins(patch))))
     f = flatten(v, faces, center=center)
     assert isinstance(f, Flattening)
@@ -372,4 +377,4 @@ def test_method_names_and_order_come_from_the_registry(monkeypatch):
     # a map that does not apply (None) hands over to the next one in the registry's order
     monkeypatch.setattr(lscm_mod, "conformal_uv", lambda patch, center, spheres: None)
     f = flatten(v, faces, center=v.mean(axis=0))
-    assert f.method == "planar" and not f.flipped.any()
+    assert f.method == flatten_order("conformal")[1].name == "boundary-first" and not f.flipped.any()

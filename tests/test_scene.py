@@ -151,7 +151,7 @@ def test_bad_options_name_the_option(kwargs, words):
 
 
 def test_readme_scene_example(tmp_path):
-    """The README's Scene example: about 8.82e-05 left 20 frames after the release (4.76e-05 before the surface metric), 470 solves."""
+    """The README's Scene example: about 8.82e-05 left 20 frames after the release, 470 solves."""
     import proxygrid as pg
 
     mesh = pg.load_mesh("data/sheet.obj")

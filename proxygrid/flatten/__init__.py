@@ -25,7 +25,7 @@ from .._validate import as_point, as_triangles, as_vertices
 from ..registry import DEFAULT_PROJECTION, PROJECTIONS, ProjectionName, flatten_order
 from ..topology import orient
 from .boundary_first import Spheres, as_spheres
-from .geometry import PatchGeometry, flipped, mean_normal, patch_geometry, scatter, signed_areas
+from .geometry import PatchGeometry, border_crossings, flipped, mean_normal, patch_geometry, scatter, signed_areas
 from .lscm import lscm
 from .place import place
 from .planar import planar
@@ -165,9 +165,10 @@ def _one_oriented_piece(faces: np.ndarray) -> np.ndarray:
 def _first_unfolded(
     patch: PatchGeometry, method: str, center: np.ndarray, spheres: Spheres | None
 ) -> tuple[np.ndarray, np.ndarray, str]:
-    """The first map of `flatten_order` (method) that flips no face of nonzero area: its (k, 2)
-    uv (reflected to preserve the faces' orientation), flipped faces and name."""
-    folds = {}
+    """The first map of `flatten_order` (method) that flips no face of nonzero area and whose border
+    does not cross itself (so it is one-to-one): its (k, 2) uv (reflected to preserve the faces'
+    orientation), flipped faces and name."""
+    folds: dict[str, str] = {}
     for entry in flatten_order(method):
         uv = entry.flatten_function()(patch, center, spheres)
         if uv is None:  # the map does not apply to this patch
@@ -178,13 +179,14 @@ def _first_unfolded(
             signed = -signed
         flips = flipped(signed)
         n_fold = int(np.count_nonzero(flips & ~patch.degenerate))
-        if n_fold == 0:
+        if n_fold:
+            folds[entry.name] = f"flips {n_fold} of {len(patch.faces)} faces"
+            continue
+        n_cross = border_crossings(uv, patch.faces)
+        if n_cross == 0:
             return uv, flips, entry.name
-        folds[entry.name] = n_fold
-    raise ProxygridError(
-        "faces: the patch folds: "
-        + ", ".join(f"the {k} map flips {n} of {len(patch.faces)} faces" for k, n in folds.items())
-    )
+        folds[entry.name] = f"overlaps itself ({n_cross} crossings of its border)"
+    raise ProxygridError("faces: the patch folds: " + ", ".join(f"the {k} map {why}" for k, why in folds.items()))
 
 
 def flatten(

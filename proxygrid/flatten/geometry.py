@@ -12,8 +12,9 @@ from typing import NamedTuple
 import numpy as np
 
 from .._errors import ProxygridError
-from .._tolerances import DEGENERATE_TOL, FLIP_TOL, NORMAL_TOL
+from .._tolerances import DEGENERATE_TOL, FLIP_TOL, NORMAL_TOL, PAIR_MARGIN
 from .._validate import as_triangles, as_vertices
+from ..topology import border_edges
 
 
 class PatchGeometry(NamedTuple):
@@ -143,3 +144,32 @@ def mean_normal(patch: PatchGeometry) -> np.ndarray:
     if length <= NORMAL_TOL * 2 * patch.area.sum():
         return orient_normal(plane_fit(patch)[1][:, 0], patch)
     return total / length
+
+
+def border_crossings(uv: np.ndarray, faces: np.ndarray) -> int:
+    """How many pairs of the triangulation's border edges cross in (u,v) (edges sharing a vertex
+    do not count). A map that flips no face is one-to-one exactly when its border does not cross
+    itself: a map whose border crosses overlaps itself (two sheets over one place), even with
+    every face the right way up."""
+    from scipy.spatial import cKDTree
+
+    border = border_edges(faces, len(uv))
+    if len(border) < 4:
+        return 0
+    p, q = uv[border[:, 0]], uv[border[:, 1]]
+    mid = (p + q) / 2
+    reach = float(np.linalg.norm(q - p, axis=1).max())
+    pairs = cKDTree(mid).query_pairs(reach * (1 + PAIR_MARGIN), output_type="ndarray")
+    if len(pairs) == 0:
+        return 0
+    i, j = pairs[:, 0], pairs[:, 1]
+    share = (border[i][:, :, None] == border[j][:, None, :]).any(axis=(1, 2))
+    i, j = i[~share], j[~share]
+
+    def side(a, b, c):
+        return np.sign((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
+
+    first = side(p[i], q[i], p[j]) * side(p[i], q[i], q[j]) < 0
+    second = side(p[j], q[j], p[i]) * side(p[j], q[j], q[i]) < 0
+    cross = first & second
+    return int(np.count_nonzero(cross))

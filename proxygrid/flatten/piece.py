@@ -76,8 +76,10 @@ def flatten_piece(
 ) -> FlatPiece:
     """Stage 3: the cut piece in (u,v), centred on the forces, u along ``u_axis``."""
     anchor = anchor_of(states, cut.shapes)
-    fl = flatten(cut.points, cut.faces, center=anchor, method=projection, u_axis=u_axis,
-                 spheres=_balls(states, cut.shapes, region))
+    # a piece cut at the region's edge has its border there already: a map that keeps lengths
+    # (boundary-first, as a fallback) keeps them along that border, with no spheres to find it
+    spheres = _balls(states, cut.shapes, region) if cut.split is None else None
+    fl = flatten(cut.points, cut.faces, center=anchor, method=projection, u_axis=u_axis, spheres=spheres)
     uv = fl.uv
     scaled = PROJECTIONS[fl.method].area_scaled
     n = cut.n_real
