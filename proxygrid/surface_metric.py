@@ -4,9 +4,9 @@ The flattening (stage 3) maps each triangle of the part inside affinely; its Jac
 (u,v) to the surface) gives g = J^T J on the triangle. Averaged to the vertices (by 3D area) and
 interpolated at the nodes through the triangles they are lifted through, it is a smooth field that the
 solver's operator reads (`solver.Metric`: 1/sqrt g at the nodes, sqrt g g^11 and sqrt g g^22 at the
-half-steps), so that the plate on the grid is the plate on the surface (DESIGN.md "The PDE"). Nodes off
-the surface take the value of the nearest node on it. Where the map is an isometry up to round-off (a
-flat piece), there is no metric: the flat stencil, bit for bit.
+half-steps, sqrt g g^12 at the nodes), so that the plate on the grid is the plate on the surface
+(DESIGN.md "The PDE"). Nodes off the surface take the value of the nearest node on it. Where the map
+is an isometry up to round-off (a flat piece), there is no metric: the flat stencil, bit for bit.
 """
 
 from __future__ import annotations
@@ -60,9 +60,14 @@ def node_metric(shape: tuple[int, int], loc, points: np.ndarray, uv: np.ndarray,
         return None
     if np.abs(g[on] - np.array([1.0, 0.0, 1.0])).max() <= METRIC_FLAT_TOL:
         return None
-    # nodes off the surface: the value of the nearest node on it
+    # nodes off the surface: the value of the nearest node on it (a linear extrapolation was tried:
+    # it changed nothing measurable on the spherical caps)
     _, (ii, jj) = ndimage.distance_transform_edt(~on, return_indices=True)
     g = g[ii, jj]
-    det = g[..., 0] * g[..., 2] - g[..., 1] ** 2
-    det = np.where(det > 0, det, g[..., 0] * g[..., 2])
-    return metric_from_nodes(g[..., 0], g[..., 2], det)
+    cross = g[..., 1]
+    det = g[..., 0] * g[..., 2] - cross**2
+    bad = ~(det > 0)  # a degenerate average: no shear there
+    cross = np.where(bad, 0.0, cross)
+    det = np.where(bad, g[..., 0] * g[..., 2], det)
+    return metric_from_nodes(g[..., 0], g[..., 2], det, g12=cross)
+

@@ -52,13 +52,17 @@ class Metric(NamedTuple):
         ``sqrt(det g) g^11`` at the half-steps (i+1/2, j) along u.
     a_v : (M, N-1) float
         ``sqrt(det g) g^22`` at the half-steps (i, j+1/2) along v.
+    a_uv : (M, N) float or None
+        ``sqrt(det g) g^12`` at the nodes: the cross term of a map with shear (None: 0, a diagonal g).
 
-    All are finite and > 0 everywhere, fixed nodes included (off the surface the caller extrapolates).
+    All but ``a_uv`` are finite and > 0 everywhere, fixed nodes included (off the surface the caller
+    extrapolates); ``a_uv`` is finite.
     """
 
     inv_area: np.ndarray
     a_u: np.ndarray
     a_v: np.ndarray
+    a_uv: np.ndarray | None = None
 
     @classmethod
     def identity(cls, shape: Any) -> Metric:
@@ -74,7 +78,7 @@ class Metric(NamedTuple):
         return cls(np.full((m, n), 1.0 / s**2), np.ones((m - 1, n)), np.ones((m, n - 1)))
 
 
-def metric_from_nodes(g11: Any, g22: Any, det: Any = None) -> Metric:
+def metric_from_nodes(g11: Any, g22: Any, det: Any = None, g12: Any = None) -> Metric:
     """The ``Metric`` from the first fundamental form at the nodes, averaged to the half-steps.
 
     Parameters
@@ -83,7 +87,10 @@ def metric_from_nodes(g11: Any, g22: Any, det: Any = None) -> Metric:
         ``J_u . J_u`` and ``J_v . J_v`` at every node (fixed nodes too: extrapolate off the surface).
     det : (M, N) float, optional
         ``det g = g11 g22 - g12^2`` (default ``g11 g22``, a diagonal g). Given, the operator keeps the
-        exact area element and the exact diagonal of the inverse metric, and drops only ``g^12``.
+        exact area element and the exact diagonal of the inverse metric.
+    g12 : (M, N) float, optional
+        ``J_u . J_v``: with it the cross term ``sqrt g g^12 = -g12 / sqrt(det)`` is kept too (and
+        ``det`` defaults to ``g11 g22 - g12^2``); without it the cross term is dropped.
 
     Returns
     -------
@@ -100,13 +107,18 @@ def metric_from_nodes(g11: Any, g22: Any, det: Any = None) -> Metric:
     shape = e.shape
     check.grid_shape(shape)
     g = _node_field("g22", g22, shape)
-    dg = e * g if det is None else _node_field("det", det, shape)
+    cross = None if g12 is None else _node_field("g12", g12, shape, positive=False)
+    if det is not None:
+        dg = _node_field("det", det, shape)
+    else:
+        dg = e * g if cross is None else _node_field("det", e * g - cross * cross, shape)
     root = np.sqrt(dg)
     au, av = g / root, e / root
-    return Metric(inv_area=1.0 / root, a_u=0.5 * (au[:-1] + au[1:]), a_v=0.5 * (av[:, :-1] + av[:, 1:]))
+    return Metric(inv_area=1.0 / root, a_u=0.5 * (au[:-1] + au[1:]), a_v=0.5 * (av[:, :-1] + av[:, 1:]),
+                  a_uv=None if cross is None else -cross / root)
 
 
-def _node_field(name: str, value: Any, shape: tuple[int, int] | None) -> np.ndarray:
+def _node_field(name: str, value: Any, shape: tuple[int, int] | None, *, positive: bool = True) -> np.ndarray:
     try:
         a = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -114,16 +126,17 @@ def _node_field(name: str, value: Any, shape: tuple[int, int] | None) -> np.ndar
     if a.ndim != 2 or (shape is not None and a.shape != shape):
         want = "(M, N)" if shape is None else str(shape)
         raise SolverError(f"{name}: expected shape {want}, got {a.shape}")
-    _finite_positive(name, a)
+    _finite_positive(name, a, positive)
     return a
 
 
-def _finite_positive(name: str, a: np.ndarray) -> None:
-    bad = ~(np.isfinite(a) & (a > 0))
+def _finite_positive(name: str, a: np.ndarray, positive: bool = True) -> None:
+    bad = ~(np.isfinite(a) & (a > 0)) if positive else ~np.isfinite(a)
     if bad.any():
         first = tuple(int(x) for x in np.argwhere(bad)[0])
+        rule = "finite and > 0" if positive else "finite"
         raise SolverError(
-            f"{name}: must be finite and > 0 everywhere (shape {a.shape}), {int(bad.sum())} value(s) are not; "
+            f"{name}: must be {rule} everywhere (shape {a.shape}), {int(bad.sum())} value(s) are not; "
             f"first {name}[{', '.join(map(str, first))}] = {float(a[first])!r}"
         )
 
@@ -146,6 +159,15 @@ def check_metric(metric: Any, shape: tuple[int, int]) -> Metric | None:
             raise SolverError(f"metric.{name}: expected shape {expected} on the {m} x {n} grid, got {a.shape}")
         _finite_positive(f"metric.{name}", a)
         out[name] = a
+    if metric.a_uv is not None:
+        try:
+            cross = np.asarray(metric.a_uv, dtype=float)
+        except (TypeError, ValueError):
+            raise SolverError(f"metric.a_uv: expected an array of numbers of shape {(m, n)}") from None
+        if cross.shape != (m, n):
+            raise SolverError(f"metric.a_uv: expected shape {(m, n)} on the {m} x {n} grid, got {cross.shape}")
+        _finite_positive("metric.a_uv", cross, positive=False)
+        out["a_uv"] = cross
     return Metric(**out)
 
 
@@ -178,10 +200,23 @@ def padded_operator(metric: Metric, coefficients) -> sp.csr_matrix:
     scale = sp.diags(inv.ravel())
     a_u = (scale @ -(du.T @ sp.diags(au.ravel()) @ du)).tocsr()
     a_v = (scale @ -(dv.T @ sp.diags(av.ravel()) @ dv)).tocsr()
+    if metric.a_uv is not None:
+        # the cross term X w = (1/sqrt g) (d_u (a_uv d_v w) + d_v (a_uv d_u w)), central differences
+        # (it reads the four diagonals), shared half and half by the u and v operators
+        cu = sp.kron(_central(m), sp.identity(n, format="csr"), format="csr")
+        cv = sp.kron(sp.identity(m, format="csr"), _central(n), format="csr")
+        auv = sp.diags(np.pad(metric.a_uv, 1, mode="edge").ravel())
+        half = (0.5 * (scale @ (cu @ auv @ cv + cv @ auv @ cu))).tocsr()
+        a_u, a_v = (a_u + half).tocsr(), (a_v + half).tocsr()
     b, c, d = coefficients.b, coefficients.c, coefficients.d
     # the same order of terms as the flat operator (b, c, d), so that g = I gives its bits
     k = b * (a_u @ a_u) + (c / 2) * (a_u @ a_v + a_v @ a_u) + d * (a_v @ a_v)
     return k.tocsr()
+
+
+def _central(n: int) -> sp.csr_matrix:
+    """The n x n central difference (w[i+1] - w[i-1]) / 2 (zero rows at the ends: never read)."""
+    return sp.diags([-0.5, 0.5], [-1, 1], shape=(n, n), format="csr")
 
 
 def padded_index(n: int, ii: np.ndarray, jj: np.ndarray) -> np.ndarray:

@@ -144,6 +144,8 @@ def assemble(
 
     ghosts, weights, mirror = _mirror_ghosts(mask, ii, jj, local, reach, h)
     k = (k + mirror).tocsr()
+    if metric is not None and metric.a_uv is not None:
+        k = (k + _cross_ghosts(mask, ii, jj, local, reach, h)).tocsr()
     if edge is not None:
         curved = edge_correction((m, n), h, coefficients, mask, edge, reach=reach)
         if curved is not None:
@@ -187,6 +189,41 @@ def _mirror_ghosts(
         (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(count, count)
     )
     return ghosts, weights, (sp.diags(diag) + correction).tocsr()
+
+
+#: The farther reaches of the cross term (beyond the 13-point stencil).
+CROSS_REACHES = tuple(
+    (di, dj) for di in range(-2, 3) for dj in range(-2, 3) if max(abs(di), abs(dj)) == 2 and di and dj
+)
+
+
+def _cross_ghosts(
+    mask: np.ndarray, ii: np.ndarray, jj: np.ndarray, local: np.ndarray, reach: Reach, h: float
+) -> sp.csr_matrix:
+    """The mirror ghosts of the cross term's farther reaches (2 steps along one axis, 1 or 2 along the
+    other): a reach of two steps along u onto a fixed node, across a fixed node, reads the node
+    mirrored through that line, (i, j + dj) (and along v likewise), as the plain rule mirrors the
+    axis reaches; otherwise a fixed node reads 0."""
+    m, n = mask.shape
+    rows, cols, vals = [], [], []
+    for di, dj in CROSS_REACHES:
+        wt = reach.weight(ii, jj, di, dj) / h**4
+        i2, j2 = ii + di, jj + dj
+        ok = (i2 >= 0) & (i2 < m) & (j2 >= 0) & (j2 < n)
+        fixed = ~ok | ~mask[np.clip(i2, 0, m - 1), np.clip(j2, 0, n - 1)]  # beyond the grid: fixed
+        su, sv = int(np.sign(di)), int(np.sign(dj))
+        across_u = fixed & (abs(di) == 2) & ~mask[ii + su, np.clip(jj + dj, 0, n - 1)]
+        across_v = fixed & ~across_u & (abs(dj) == 2) & ~mask[np.clip(ii + di, 0, m - 1), jj + sv]
+        for sel, (mi, mj) in ((across_u, (ii, jj + dj)), (across_v, (ii + di, jj))):
+            mi, mj = np.clip(mi, 0, m - 1), np.clip(mj, 0, n - 1)
+            target = np.where(sel, local[mi * n + mj], -1)
+            hit = target >= 0
+            rows.append(np.flatnonzero(hit))
+            cols.append(target[hit])
+            vals.append(wt[hit])
+    count = ii.size
+    return sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                         shape=(count, count)).tocsr()
 
 
 def slope_load(
