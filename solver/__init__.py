@@ -30,8 +30,10 @@ extrapolates); ``metric_from_nodes(g11, g22, det)`` averages node values to the 
     K = b A_u A_u + (c/2) (A_u A_v + A_v A_u) + d A_v A_v          (A_v likewise along v),
 
 on the same 13 points: for b = d = D, c = 2 D it is D (Laplace-Beltrami)^2, for anisotropic b, c, d
-the u and v directions are the grid's with lengths measured on the surface. The cross term
-``sqrt g g^12`` is dropped (the default maps are conformal: g_12 -> 0 under refinement). Ghosts, slopes
+the u and v directions are the grid's with lengths measured on the surface. With the cross term
+``sqrt g g^12`` (``Metric.a_uv``, a map with shear) the u and v operators each take half of it and the
+stencil grows to 5 x 5; its clamping at a curved edge is then first order (the default maps are
+conformal: g_12 -> 0). Ghosts, slopes
 and the curved edge read with each row's own weights; the slopes stay per unit of grid length. The
 load, density and damping are per unit surface area (mass and damping stay the identity shift); K is
 not symmetric, ``diag(sqrt g) K`` is (plain rule). g = I (``Metric.identity``) gives the flat K bit

@@ -20,10 +20,14 @@ so that for b = d = D, c = 2 D it is ``D (A_u + A_v)^2 = D Delta_s^2`` (the surf
 for anisotropic b, c, d the u and v directions are the grid's with lengths measured on the surface.
 With g the identity, A_u and A_v are the second differences and K is the flat 13-point stencil.
 
-The cross term ``sqrt g g^12`` is left out: the maps proxygrid uses by default are conformal, for which
-g_12 = 0 (and g_11 = g_22) in the limit of refinement, and a diagonal operator keeps the 13-point
-stencil and the clamping rules as they are. For a map with a real shear the operator is the diagonal
-part of the surface's.
+The cross term ``X w = (1/sqrt g) (d_u (a_uv d_v w) + d_v (a_uv d_u w))``, ``a_uv = sqrt g g^12`` at
+the nodes (``Metric.a_uv``, optional: None is a diagonal g), is taken by central differences (it reads
+the four diagonals) and shared half and half: ``S_u = A_u + X/2``, ``S_v = A_v + X/2`` replace A_u and
+A_v below, so b = d = D, c = 2 D is still ``D Delta_s^2``. Its products read up to two steps along both
+axes (a 5 x 5 stencil); a reach of two steps along one axis onto a fixed node across a fixed line
+mirrors through it, as the axis reaches do, and the curved edge's ghosts are the 13-point ones, so with
+a curved edge and a real shear the clamping is first order (the conformal maps proxygrid uses by
+default have g_12 -> 0: second order).
 
 ``diag(sqrt g) K`` is symmetric with the plain clamping rule (K itself is not); the sparse LU solves K
 as it is. The load, the density and the damping are per unit surface area (the PDE holds pointwise),

@@ -10,8 +10,9 @@ With a surface metric (``solver.metric``) the full-grid operator is the surface'
 ``K = b A_u A_u + (c/2) (A_u A_v + A_v A_u) + d A_v A_v`` with ``A_u = diag(1/sqrt g) (d_u sqrt g g^11
 d_u)`` the conservative three-point rule (``sqrt g g^11`` sampled at the half-steps (i+1/2, j)) and A_v
 likewise; it is the composition of the two second differences (there is no five-point piece to
-assemble directly once the coefficients vary) and reads the same 13 points. The cross term
-``sqrt g g^12`` is left out: the default maps are conformal, where it vanishes under refinement. The
+assemble directly once the coefficients vary) and reads the same 13 points. With the cross term
+``sqrt g g^12`` (``solver.metric``) the stencil grows to 5 x 5, and its farther reaches mirror across a
+fixed line (`_cross_ghosts`). The
 clamping is the same rule with each row's own weights: a row reading a ghost two steps across a fixed
 neighbour adds its entry there (b/h^4 or d/h^4 on the flat grid) to its diagonal, and the slope term
 is that entry times ``2 h s n``. Without a metric (or with g = I) K is the flat one bit for bit.

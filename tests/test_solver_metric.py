@@ -434,3 +434,50 @@ def test_bad_metric_fields_are_a_clear_error(args, words):
         metric_from_nodes(*args)
     for w in words:
         assert w in str(err.value), (w, str(err.value))
+
+
+# --------------------------------------------------------------------------- the cross term (shear)
+
+
+def _sheared_square(n, g11=1.3, g12=0.45, g22=0.8):
+    """A clamped unit square under the constant sheared metric g: the manufactured w = sin^2 sin^2
+    (w = w' = 0 on the sides) and its error at n nodes across, relative to its peak."""
+    det = g11 * g22 - g12**2
+    inv = np.array([[g22, -g12], [-g12, g11]]) / det
+    h = 1.0 / (n - 1)
+    u, v = np.meshgrid(np.linspace(0, 1, n), np.linspace(0, 1, n), indexing="ij")
+    a = 2 * np.pi
+
+    def d(x, k):  # the k-th derivative of sin^2(pi x) = (1 - cos 2 pi x) / 2
+        c, s = np.cos(a * x), np.sin(a * x)
+        return ((1 - c) / 2, a * s / 2, a * a * c / 2, -(a**3) * s / 2, -(a**4) * c / 2)[k]
+
+    f = np.zeros_like(u)
+    for i, j, k, m in np.ndindex(2, 2, 2, 2):
+        nu = (i, j, k, m).count(0)
+        f += inv[i, j] * inv[k, m] * d(u, nu) * d(v, 4 - nu)
+    full = np.full((n, n), 1.0)
+    metric = metric_from_nodes(g11 * full, g22 * full, det * full, g12=g12 * full)
+    q = static_solve(f, h, Coefficients(1.0, 2.0, 1.0, 0.0, 0.0), metric=metric)
+    exact = d(u, 0) * d(v, 0)
+    return np.abs(q - exact).max() / exact.max()
+
+
+def test_a_sheared_metric_converges_on_a_clamped_square():
+    errors = np.array([_sheared_square(n) for n in (17, 33, 65)])
+    orders = np.log2(errors[:-1] / errors[1:])
+    print("sheared metric, clamped square: errors", np.round(errors, 5), "orders", np.round(orders, 2))
+    assert errors[-1] < 0.003 and np.all(orders > 1.7)
+
+
+def test_a_zero_cross_term_is_the_diagonal_operator():
+    from solver import assemble
+
+    rng = np.random.default_rng(3)
+    g11, g22 = 1 + 0.3 * rng.random((21, 21)), 1 + 0.3 * rng.random((21, 21))
+    mask = np.zeros((21, 21), bool)
+    mask[2:-2, 2:-2] = True
+    plain = assemble((21, 21), 0.1, Coefficients(1.0, 2.0, 1.5), mask, metric=metric_from_nodes(g11, g22)).K
+    zero = assemble((21, 21), 0.1, Coefficients(1.0, 2.0, 1.5), mask,
+                    metric=metric_from_nodes(g11, g22, g12=np.zeros((21, 21)))).K
+    assert abs(plain - zero).max() <= 1e-12 * abs(plain).max()
