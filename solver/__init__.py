@@ -20,7 +20,18 @@ at the true edge (``solver.curved_edge``), second order where the staircase is f
 symmetric. theta = 1 everywhere is the rule above, bit for bit. ``edge_fractions_ellipse`` (and
 ``edge_fractions_circle``) make the mask and the fractions of an ellipse (a disc).
 
-Schemes: backward Euler (default), Newmark average acceleration, and the static solve K q = f.
+Schemes (``solver.schemes``), with M = rho I, C = eta I and the slope load g:
+
+- backward Euler (the default): ``(rho/dt^2 + eta/dt + K) q1 = f + g + (rho/dt^2)(q0 + dt v0) + (eta/dt) q0``,
+  ``v1 = (q1 - q0)/dt``; first order, damps every mode;
+- Newmark average acceleration (beta = 1/4, gamma = 1/2), second order, keeps the energy;
+- generalized-alpha (Chung and Hulbert 1993): ``M a_{n+1-alpha_m} + C v_{n+1-alpha_f} + K q_{n+1-alpha_f}
+  = (1 - alpha_f) f_{n+1} + alpha_f f_n + g`` with Newmark's updates of q and v and the parameters of
+  the high-frequency spectral radius rho_inf in [0, 1]: ``alpha_m = (2 rho_inf - 1)/(rho_inf + 1)``,
+  ``alpha_f = rho_inf/(rho_inf + 1)``, ``gamma = 1/2 - alpha_m + alpha_f``,
+  ``beta = (1 - alpha_m + alpha_f)^2/4``; second order, unconditionally stable, a step's amplification
+  tends to rho_inf as omega dt -> infinity (rho_inf = 1 is Newmark);
+- the static solve K q = f + g.
 
 Only numpy and scipy are imported.
 """
@@ -29,13 +40,16 @@ from ._errors import SolverError
 from .coefficients import Coefficients
 from .curved_edge import RAYS, EdgeFractions, edge_fractions_circle, edge_fractions_ellipse
 from .operators import Operator, assemble, full_grid_operator
+from .schemes import DEFAULT_RHO_INF, SCHEMES
 from .stepper import Stepper, static_solve
 
 __all__ = [
     "Coefficients",
+    "DEFAULT_RHO_INF",
     "EdgeFractions",
     "Operator",
     "RAYS",
+    "SCHEMES",
     "SolverError",
     "Stepper",
     "assemble",

@@ -13,22 +13,26 @@ from . import _validate as check
 from ._errors import SolverError
 from .coefficients import Coefficients
 from .operators import Operator, assemble, slope_load
+from .schemes import (
+    DEFAULT_RHO_INF,
+    SCHEMES,
+    alpha_parameters,
+    alpha_step,
+    checked_rho_inf,
+    mass_and_damping_shift,
+)
 
-Scheme = Literal["euler", "newmark"]
+Scheme = Literal["euler", "newmark", "generalized-alpha"]
 Backend = Literal["sparse", "dense"]
-SCHEMES = ("euler", "newmark")
 BACKENDS = ("sparse", "dense")
+__all__ = ["BACKENDS", "DEFAULT_RHO_INF", "SCHEMES", "Stepper", "static_solve"]
 
 #: How many factorizations (per coefficients and dt) a Stepper keeps for reuse.
 FACTOR_CACHE_SIZE = 8
 
 
-def _mass_and_damping_shift(coefficients: Coefficients, dt: float, scheme: str) -> float:
-    """The diagonal that the scheme adds to K: rho/dt^2 + eta/dt (euler), 4 rho/dt^2 + 2 eta/dt."""
-    rho, eta = coefficients.density, coefficients.damping
-    if scheme == "euler":
-        return rho / dt**2 + eta / dt
-    return 4.0 * rho / dt**2 + 2.0 * eta / dt
+#: The diagonal each scheme adds to K (``solver.schemes.mass_and_damping_shift``), by its old name.
+_mass_and_damping_shift = mass_and_damping_shift
 
 
 def _factorize(a: sp.csr_matrix):
@@ -50,9 +54,10 @@ class Stepper:
     coefficients : Coefficients
     dt : float
         Time step.
-    scheme : {"euler", "newmark"}
-        Backward Euler exactly as DESIGN.md writes it, or Newmark average acceleration (second
-        order, energy conserving without damping).
+    scheme : {"euler", "newmark", "generalized-alpha"}
+        Backward Euler exactly as DESIGN.md writes it, Newmark average acceleration (second
+        order, energy conserving without damping), or generalized-alpha (second order, damps the
+        stiffest modes by ``rho_inf`` per step and keeps the slow ones).
     slopes : (su0, su1, sv0, sv1)
         Boundary slopes along ``normal`` at the clamped edges toward -u, +u, -v, +v.
     normal : (k,) float, optional
@@ -68,6 +73,10 @@ class Stepper:
         neighbour on that ray is fixed (``solver.curved_edge``; ``edge_fractions_ellipse`` makes it).
         None is the plain rule. Not combined with nonzero slopes. K is then not symmetric; the energy
         is that of its symmetric part.
+    rho_inf : float in [0, 1], optional
+        generalized-alpha only: the spectral radius of a step as omega dt -> infinity (1 is Newmark
+        average acceleration, 0 removes the stiffest modes in a step); None is ``DEFAULT_RHO_INF``.
+        euler and newmark refuse a value.
 
     Notes
     -----
@@ -75,6 +84,13 @@ class Stepper:
     ``v1 = (q1 - q0)/dt``. Newmark (beta = 1/4, gamma = 1/2):
     ``(4 rho/dt^2 + 2 eta/dt + K) q1 = f + g + rho (4 q0/dt^2 + 4 v0/dt + a0) + eta (2 q0/dt + v0)``,
     ``v1 = 2 (q1 - q0)/dt - v0``, ``a1 = 2 (v1 - v0)/dt - a0``. g holds the slope terms of the ghosts.
+    Generalized-alpha: ``rho a_{n+1-alpha_m} + eta v_{n+1-alpha_f} + K q_{n+1-alpha_f} =
+    (1 - alpha_f) f_{n+1} + alpha_f f_n + g`` with Newmark's updates of q and v (``solver.schemes``);
+    f_n is the load of the step before (or of ``set_state``), so a load held over a call is exactly
+    that load from its second step on. A load that jumps between calls is ramped over the first step
+    (the trapezoid of newmark, which it equals at rho_inf = 1); to make the jump happen at the start of
+    the call instead (a load read at a frame and held over its substeps), call ``jump_load(load)``
+    first. The carried state is q, v, a (``acceleration``) and f_n (``last_load``).
     With density = damping = 0 every step is the static solve ``K q = f + g``.
     """
 
@@ -91,6 +107,7 @@ class Stepper:
         backend: Backend = "sparse",
         *,
         edge: Any = None,
+        rho_inf: float | None = None,
     ) -> None:
         self.shape = check.grid_shape(shape)
         self.h = check.positive("h", h)
@@ -101,6 +118,9 @@ class Stepper:
             raise SolverError(f"scheme={scheme!r}: expected one of {SCHEMES}")
         if backend not in BACKENDS:
             raise SolverError(f"backend={backend!r}: expected one of {BACKENDS}")
+        #: generalized-alpha's high-frequency spectral radius (None for euler and newmark).
+        self.rho_inf: float | None = checked_rho_inf(scheme, rho_inf)
+        self._alpha = None if self.rho_inf is None else alpha_parameters(self.rho_inf)
         shape_t = tuple(shape)
         if len(shape_t) == 3:
             self.k = int(shape_t[2])
@@ -130,11 +150,12 @@ class Stepper:
         return int(self.operator.index.size)
 
     def reset(self) -> None:
-        """Back to rest: q = v = a = 0, time 0. Factorizations are kept."""
+        """Back to rest: q = v = a = 0 under no load, time 0. Factorizations are kept."""
         n = self.unknowns
         self._q = np.zeros((n, self.k))
         self._v = np.zeros((n, self.k))
         self._a = np.zeros((n, self.k))
+        self._f_last = np.zeros((n, self.k))
         self._time_base = 0.0
         self._steps_at_base = 0
         self.steps_taken = 0
@@ -165,22 +186,64 @@ class Stepper:
         return self._to_grid(self._v)
 
     @property
+    def acceleration(self) -> np.ndarray:
+        """(M, N, k) acceleration a that newmark and generalized-alpha carry (a copy; euler keeps the
+        one ``set_state`` made and does not use it)."""
+        return self._to_grid(self._a)
+
+    @property
+    def last_load(self) -> np.ndarray:
+        """(M, N, k) load of the last step, or the one given to ``set_state`` (a copy): generalized-alpha's
+        f_n, from which the next step's load at the alpha point is interpolated."""
+        return self._to_grid(self._f_last)
+
+    @property
     def at_rest(self) -> bool:
         """True when q and v are exactly zero."""
         return not (self._q.any() or self._v.any())
 
-    def set_state(self, displacement: Any, velocity: Any = None, load: Any = None) -> None:
-        """Start from a given displacement and velocity (values on fixed nodes are ignored).
+    def set_state(
+        self, displacement: Any, velocity: Any = None, load: Any = None, *, acceleration: Any = None
+    ) -> None:
+        """Start from a given state under a given load (values on fixed nodes are ignored).
 
-        For newmark the acceleration is made consistent with the equation under ``load``
-        (default zero): ``rho a = f + g - eta v - K q``.
+        Parameters
+        ----------
+        displacement, velocity : (M, N, k) or (M, N) float
+            q and v (velocity None: zero).
+        load : (M, N, k) or (M, N) float, optional
+            The load the state is under (None: zero); generalized-alpha's f_n.
+        acceleration : (M, N, k) or (M, N) float, optional
+            The acceleration to carry (newmark, generalized-alpha), e.g. another stepper's
+            ``acceleration`` on the same grid; None makes it consistent with the equation under
+            ``load``: ``rho a = f + g - eta v - K q`` (zero if rho = 0).
         """
-        self._q = self._from_grid(check.field("displacement", displacement, self.shape, self.k))
+        q = self._from_grid(check.field("displacement", displacement, self.shape, self.k))
         if velocity is None:
-            self._v = np.zeros_like(self._q)
+            v = np.zeros_like(q)
         else:
-            self._v = self._from_grid(check.field("velocity", velocity, self.shape, self.k))
-        self._a = self._consistent_acceleration(self._load_vector(load))
+            v = self._from_grid(check.field("velocity", velocity, self.shape, self.k))
+        f = self._load_vector(load)
+        a = None if acceleration is None else self._from_grid(
+            check.field("acceleration", acceleration, self.shape, self.k)
+        )
+        self._q, self._v, self._f_last = q, v, f
+        self._a = self._consistent_acceleration(f) if a is None else a
+
+    def jump_load(self, load: Any = None) -> None:
+        """Let the load step to ``load`` now, so that the next ``step(load)`` holds it from its first
+        step (a load read at a frame and held over its substeps).
+
+        The acceleration takes the jump of the load, ``a += (f - f_n)/rho`` (nothing if rho = 0), and
+        f_n becomes ``load``; q, v and the rest of the scheme's state are kept. For newmark this is
+        ``set_state(displacement, velocity, load)`` up to round-off; generalized-alpha keeps the
+        damping it has done to its stiff modes, which a consistent restart would partly undo.
+        """
+        f = self._load_vector(load)
+        rho = self.coefficients.density
+        if rho > 0:
+            self._a = self._a + (f - self._f_last) / rho
+        self._f_last = f
 
     def _consistent_acceleration(self, f: np.ndarray) -> np.ndarray:
         rho = self.coefficients.density
@@ -199,14 +262,14 @@ class Stepper:
 
     # ------------------------------------------------------------ the system
     def _system(self, coefficients: Coefficients) -> sp.csr_matrix:
-        shift = _mass_and_damping_shift(coefficients, self.dt, self.scheme)
+        shift = mass_and_damping_shift(coefficients, self.dt, self.scheme, self.rho_inf)
         k = self.operator.K
         if shift == 0:
             return k
         return (k + shift * sp.identity(k.shape[0], format="csr")).tocsr()
 
     def _factor(self):
-        key = (self.coefficients, self.dt, self.scheme)
+        key = (self.coefficients, self.dt, self.scheme, self.rho_inf)
         factor = self._factors.get(key)
         if factor is None:
             factor = _factorize(self._system(self.coefficients))
@@ -242,7 +305,8 @@ class Stepper:
             self.operator = assemble(self.shape, self.h, new_c, self.mask, edge=self.edge)
             self._g = slope_load(self.operator, self.h, new_c, self.slopes, self.normal, self.k)
         if old_rho == 0 and new_c.density > 0:
-            self._a = self._consistent_acceleration(np.zeros_like(self._q))
+            under = self._f_last if self._alpha is not None else np.zeros_like(self._q)
+            self._a = self._consistent_acceleration(under)
         if self.backend == "sparse":
             self._factor()
 
@@ -269,7 +333,10 @@ class Stepper:
         """
         if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 0:
             raise SolverError(f"steps={steps!r}: expected an integer >= 0")
-        f = self._load_vector(load) + self._g
+        if self._alpha is not None:
+            return self._step_alpha(self._load_vector(load), int(steps))
+        f_load = self._load_vector(load)
+        f = f_load + self._g
         c, dt = self.coefficients, self.dt
         rho, eta = c.density, c.damping
         factor = self._factor() if self.backend == "sparse" else None
@@ -295,13 +362,41 @@ class Stepper:
                 self._a = 2.0 * (v1 - v0) / dt - self._a if rho > 0 else self._a
             self._q, self._v = q1, v1
             self.steps_taken += 1
+        if steps:
+            self._f_last = f_load
+        return self.displacement
+
+    def _step_alpha(self, load: np.ndarray, steps: int) -> np.ndarray:
+        """``steps`` generalized-alpha steps under ``load`` (no g), from f_n = the last load."""
+        p, c = self._alpha, self.coefficients
+        k = alpha_step(p, c, self.dt)
+        solve = self._factor().solve if self.backend == "sparse" else self._dense_solve
+        f_held = load + self._g
+        for i in range(steps):
+            q, v, a = self._q, self._v, self._a
+            if c.is_static:
+                q1 = solve(f_held)
+                v1, a1 = (q1 - q) / self.dt, np.zeros_like(q1)
+            else:
+                f_alpha = f_held
+                if i == 0 and np.any(self._f_last != load):
+                    f_alpha = (1.0 - p.alpha_f) * load + p.alpha_f * self._f_last + self._g
+                dq = solve(f_alpha - self.operator.K @ q + k.cv * v + k.ca * a) * k.inv_s
+                a1 = k.c0 * dq - k.c1 * v - k.c2 * a
+                v1 = v + k.va * a + k.vg * a1
+                q1 = q + dq
+            self.solves += 1
+            self._q, self._v, self._a = q1, v1, a1
+            self.steps_taken += 1
+        if steps:
+            self._f_last = load
         return self.displacement
 
     def _dense_solve(self, rhs: np.ndarray) -> np.ndarray:
         """The thesis's way: assemble the system afresh and solve it densely."""
         op = assemble(self.shape, self.h, self.coefficients, self.mask, edge=self.edge)
         a = op.K.toarray()
-        a[np.diag_indices_from(a)] += _mass_and_damping_shift(self.coefficients, self.dt, self.scheme)
+        a[np.diag_indices_from(a)] += mass_and_damping_shift(self.coefficients, self.dt, self.scheme, self.rho_inf)
         return np.linalg.solve(a, rhs)
 
 
