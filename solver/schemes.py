@@ -46,8 +46,10 @@ from .coefficients import Coefficients
 #: The schemes a Stepper takes.
 SCHEMES = ("euler", "newmark", "generalized-alpha")
 
-#: The high-frequency spectral radius of generalized-alpha when none is given (see
-#: benchmarks/study_galpha.py: it keeps the animation's modes, and damps the grid-scale ones).
+#: The high-frequency spectral radius of generalized-alpha when none is given. Measured in
+#: benchmarks/study_galpha.py: at 6 substeps a frame (24 fps) it keeps 0.987 of the issue's release test
+#: amplitude with a worst frame error of 3.7 %, loses 5e-5 of a mode's amplitude per period at
+#: omega dt = 0.1, and takes the stiffest grid mode of a 33 x 33 plate down to 0.14 of itself per frame.
 DEFAULT_RHO_INF = 0.6
 
 
