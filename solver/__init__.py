@@ -21,9 +21,9 @@ symmetric. theta = 1 everywhere is the rule above, bit for bit. ``edge_fractions
 ``edge_fractions_circle``) make the mask and the fractions of an ellipse (a disc).
 
 Surface metric (optional, ``metric=``): on a curved piece (u, v) is a flattening, and the grid carries
-the surface's first fundamental form g (from the map's Jacobian). ``Metric`` holds its diagonal part,
+the surface's first fundamental form g (from the map's Jacobian). ``Metric`` holds
 ``inv_area = 1/sqrt g`` at the nodes, ``a_u = sqrt g g^11`` at the half-steps (i+1/2, j) and
-``a_v = sqrt g g^22`` at (i, j+1/2), at every node of the grid (off the surface the caller
+``a_v = sqrt g g^22`` at (i, j+1/2) (and, for a map with shear, ``a_uv = sqrt g g^12`` at the nodes), at every node of the grid (off the surface the caller
 extrapolates); ``metric_from_nodes(g11, g22, det)`` averages node values to the half-steps. Then
 
     (A_u w)[i, j] = inv_area[i, j] (a_u[i+1/2, j] (w[i+1, j] - w[i, j]) - a_u[i-1/2, j] (w[i, j] - w[i-1, j])) / h^2,
@@ -39,7 +39,18 @@ load, density and damping are per unit surface area (mass and damping stay the i
 not symmetric, ``diag(sqrt g) K`` is (plain rule). g = I (``Metric.identity``) gives the flat K bit
 for bit.
 
-Schemes: backward Euler (default), Newmark average acceleration, and the static solve K q = f.
+Schemes (``solver.schemes``), with M = rho I, C = eta I and the slope load g:
+
+- backward Euler (the default): ``(rho/dt^2 + eta/dt + K) q1 = f + g + (rho/dt^2)(q0 + dt v0) + (eta/dt) q0``,
+  ``v1 = (q1 - q0)/dt``; first order, damps every mode;
+- Newmark average acceleration (beta = 1/4, gamma = 1/2), second order, keeps the energy;
+- generalized-alpha (Chung and Hulbert 1993): ``M a_{n+1-alpha_m} + C v_{n+1-alpha_f} + K q_{n+1-alpha_f}
+  = (1 - alpha_f) f_{n+1} + alpha_f f_n + g`` with Newmark's updates of q and v and the parameters of
+  the high-frequency spectral radius rho_inf in [0, 1]: ``alpha_m = (2 rho_inf - 1)/(rho_inf + 1)``,
+  ``alpha_f = rho_inf/(rho_inf + 1)``, ``gamma = 1/2 - alpha_m + alpha_f``,
+  ``beta = (1 - alpha_m + alpha_f)^2/4``; second order, unconditionally stable, a step's amplification
+  tends to rho_inf as omega dt -> infinity (rho_inf = 1 is Newmark);
+- the static solve K q = f + g.
 
 Only numpy and scipy are imported.
 """
@@ -49,14 +60,17 @@ from .coefficients import Coefficients
 from .curved_edge import RAYS, EdgeFractions, edge_fractions_circle, edge_fractions_ellipse
 from .metric import Metric, metric_from_nodes
 from .operators import Operator, assemble, full_grid_operator
+from .schemes import DEFAULT_RHO_INF, SCHEMES
 from .stepper import Stepper, static_solve
 
 __all__ = [
     "Coefficients",
+    "DEFAULT_RHO_INF",
     "EdgeFractions",
     "Metric",
     "Operator",
     "RAYS",
+    "SCHEMES",
     "SolverError",
     "Stepper",
     "assemble",

@@ -82,7 +82,7 @@ def test_the_sweep_script_writes_the_table_where_asked(tmp_path):
 def test_there_is_no_explicit_scheme_to_limit():
     """Both schemes are implicit and unconditionally stable, so no dt is refused; an explicit scheme
     added later must refuse a dt above its stability limit and say the limit (README, Stress tests)."""
-    assert set(SCHEMES) == {"euler", "newmark"}
+    assert set(SCHEMES) == {"euler", "newmark", "generalized-alpha"}
     with pytest.raises(SolverError, match="scheme='explicit'"):
         Stepper((9, 9), 0.1, Coefficients(), dt=1.0, scheme="explicit")
     for scheme in SCHEMES:  # a dt far above any explicit limit (about h^2 sqrt(rho / b) / 4) is fine
