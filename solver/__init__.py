@@ -23,7 +23,8 @@ symmetric. theta = 1 everywhere is the rule above, bit for bit. ``edge_fractions
 Surface metric (optional, ``metric=``): on a curved piece (u, v) is a flattening, and the grid carries
 the surface's first fundamental form g (from the map's Jacobian). ``Metric`` holds
 ``inv_area = 1/sqrt g`` at the nodes, ``a_u = sqrt g g^11`` at the half-steps (i+1/2, j) and
-``a_v = sqrt g g^22`` at (i, j+1/2) (and, for a map with shear, ``a_uv = sqrt g g^12`` at the nodes), at every node of the grid (off the surface the caller
+``a_v = sqrt g g^22`` at (i, j+1/2) (and, for a map with shear, ``a_uv = sqrt g g^12`` at the
+nodes), at every node of the grid (off the surface the caller
 extrapolates); ``metric_from_nodes(g11, g22, det)`` averages node values to the half-steps. Then
 
     (A_u w)[i, j] = inv_area[i, j] (a_u[i+1/2, j] (w[i+1, j] - w[i, j]) - a_u[i-1/2, j] (w[i, j] - w[i-1, j])) / h^2,
