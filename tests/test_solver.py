@@ -5,6 +5,7 @@ import sys
 
 import numpy as np
 import pytest
+from _grids import masked_case
 import scipy.sparse as sp
 
 import solver
@@ -123,12 +124,9 @@ def test_zero_density_and_damping_step_is_the_static_solve(scheme):
 
 @pytest.mark.parametrize("scheme", ["euler", "newmark"])
 def test_sparse_and_dense_agree(scheme):
-    m, n, h = 13, 10, 0.15
-    c = Coefficients(b=2.0, c=-1.0, d=1.0, density=1.5, damping=0.3)
-    rng = np.random.default_rng(4)
-    mask = np.zeros((m, n), bool)
-    mask[1:-1, 1:-1] = rng.random((m - 2, n - 2)) < 0.8
-    kw = dict(scheme=scheme, slopes=(0.2, -0.1, 0.3, 0.0), normal=[0.0, 0.0, 1.0], active=mask)
+    m, n = 13, 10
+    rng, h, c, kw = masked_case(4)
+    kw["scheme"] = scheme
     sparse = Stepper((m, n, 3), h, c, 0.02, backend="sparse", **kw)
     dense = Stepper((m, n, 3), h, c, 0.02, backend="dense", **kw)
     for _ in range(5):

@@ -19,6 +19,7 @@ Analytic solutions used (isotropic plate b = d = D, c = 2 D, clamped edge, load 
 
 import numpy as np
 import pytest
+from _grids import operators_equal
 
 import solver
 from solver import Coefficients, SolverError, Stepper, static_solve
@@ -223,13 +224,7 @@ def test_moving_disc_changes_its_deflection_smoothly():
 
 
 # ---------------------------------------------------------------- the plain rule kept
-def _operators_equal(a, b):
-    return (
-        np.array_equal(a.K.indptr, b.K.indptr)
-        and np.array_equal(a.K.indices, b.K.indices)
-        and np.array_equal(a.K.data, b.K.data)
-        and np.array_equal(a.index, b.index)
-    )
+
 
 
 def test_rectangle_and_theta_one_are_the_plain_rule_exactly():
@@ -243,22 +238,22 @@ def test_rectangle_and_theta_one_are_the_plain_rule_exactly():
     ones = np.ones((m, n, 8))
     for mask in (rect, blob):
         plain = solver.assemble((m, n), h, c, mask)
-        assert _operators_equal(solver.assemble((m, n), h, c, mask, edge=None), plain)
-        assert _operators_equal(solver.assemble((m, n), h, c, mask, edge=ones), plain)
+        assert operators_equal(solver.assemble((m, n), h, c, mask, edge=None), plain)
+        assert operators_equal(solver.assemble((m, n), h, c, mask, edge=ones), plain)
         # theta = 1 where read, anything (NaN, 7) where not read: still the plain rule
         read = np.zeros((m, n, 8), bool)
         for r, (di, dj) in enumerate(solver.RAYS):
             read[:, :, r] = mask & ~np.roll(mask, (-di, -dj), axis=(0, 1))
         junk = np.where(read, 1.0, np.where(rng.random((m, n, 8)) < 0.5, np.nan, 7.0))
-        assert _operators_equal(solver.assemble((m, n), h, c, mask, edge=junk), plain)
+        assert operators_equal(solver.assemble((m, n), h, c, mask, edge=junk), plain)
         load = rng.normal(size=(m, n, 3))
         q = static_solve(load, h, c, active=mask)
         assert np.array_equal(static_solve(load, h, c, active=mask, edge=ones), q)
     # a disc whose fractions are all 1 is the staircase
     fr = solver.edge_fractions_circle((21, 21), 0.1, (1.0, 1.0), 0.83)
     plain = solver.assemble((21, 21), 0.1, c, fr.active)
-    assert _operators_equal(solver.assemble((21, 21), 0.1, c, fr.active, edge=np.ones((21, 21, 8))), plain)
-    assert not _operators_equal(solver.assemble((21, 21), 0.1, c, fr.active, edge=fr.edge), plain)
+    assert operators_equal(solver.assemble((21, 21), 0.1, c, fr.active, edge=np.ones((21, 21, 8))), plain)
+    assert not operators_equal(solver.assemble((21, 21), 0.1, c, fr.active, edge=fr.edge), plain)
 
 
 def test_only_rows_near_the_edge_change_and_k_is_nonsymmetric():

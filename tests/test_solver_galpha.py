@@ -3,6 +3,7 @@ unconditional stability, the issue's release test, its state and its arguments."
 
 import numpy as np
 import pytest
+from _grids import masked_case
 
 import solver
 from benchmarks import study_galpha as release
@@ -83,12 +84,9 @@ def test_second_order_in_time(rho_inf):
 # ------------------------------------------------------- rho_inf = 1 is Newmark
 @pytest.mark.parametrize("backend", ["sparse", "dense"])
 def test_rho_inf_one_is_newmark(backend):
-    m, n, h = 13, 10, 0.15
-    c = Coefficients(b=2.0, c=-1.0, d=1.0, density=1.5, damping=0.3)
-    rng = np.random.default_rng(11)
-    mask = np.zeros((m, n), bool)
-    mask[1:-1, 1:-1] = rng.random((m - 2, n - 2)) < 0.8
-    kw = dict(slopes=(0.2, -0.1, 0.3, 0.0), normal=[0.0, 0.0, 1.0], active=mask, backend=backend)
+    m, n = 13, 10
+    rng, h, c, kw = masked_case(11)
+    kw["backend"] = backend
     nm = Stepper((m, n, 3), h, c, 0.02, scheme="newmark", **kw)
     ga = Stepper((m, n, 3), h, c, 0.02, scheme=GA, rho_inf=1.0, **kw)
     q0, v0, f0 = rng.normal(size=(3, m, n, 3))

@@ -17,8 +17,10 @@ derivative on its edge: clamped), and the load ``f = D Delta_s^2 w`` of the plat
 """
 
 import math
+from functools import partial
 
 import numpy as np
+import _grids
 import pytest
 from numpy.polynomial import polynomial as P
 from scipy.signal import convolve2d
@@ -156,14 +158,7 @@ def random_disc_case(seed=0):
     return rng, shape, h, fr, metric
 
 
-def operators_equal(a, b):
-    return (
-        np.array_equal(a.K.indptr, b.K.indptr)
-        and np.array_equal(a.K.indices, b.K.indices)
-        and np.array_equal(a.K.data, b.K.data)
-        and np.array_equal(a.index, b.index)
-        and np.array_equal(a.ghosts, b.ghosts)
-    )
+operators_equal = partial(_grids.operators_equal, ghosts=True)
 
 
 # ------------------------------------------------------- the flat case is kept
