@@ -24,7 +24,7 @@ from .flatten.piece import FlatPiece
 from ._tolerances import BOX_EDGE_TOL, GRID_FIT_TOL, SPHERE_EDGE_TOL
 from .cut import Cut, SplitPatch
 from .model import ForceState
-from .registry import FORCE_KINDS, REGIONS
+from .registry import FORCE_KINDS, PROJECTIONS, REGIONS
 from .select import Piece
 from .shapes import distance_to_segment
 from .topology import border_edges, border_loops, vertex_normals
@@ -273,7 +273,8 @@ def build_grid(
     find the true edge (DESIGN.md steps 3 and 4; the load, step 5, is `ProxyGrid.load`)."""
     grid, half = layout(cut, flat, states, region=region, resolution=resolution, spacing=spacing)
     rest, node_normal, loc = lift_nodes(grid, cut, flat)
-    metric = node_metric(grid.shape, loc, flat.lift_points, flat.lift_uv, flat.lift_faces)
+    metric = node_metric(grid.shape, loc, flat.lift_points, flat.lift_uv, flat.lift_faces,
+                         shear=not PROJECTIONS[flat.method].conformal)
     piece, edge = cut.piece, None
     if REGIONS[region].square:
         active = np.zeros(grid.shape, dtype=bool)

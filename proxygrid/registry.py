@@ -50,6 +50,10 @@ class Projection:
     fallback: int | None
     #: One line for help texts.
     summary: str
+    #: The map is conformal (angle-preserving in the limit of refinement): the metric it leaves has no
+    #: shear (g_12 -> 0), and what a mesh leaves of it is the map's own discretization error, so the
+    #: grid operator drops the cross term and keeps its 13-point stencil.
+    conformal: bool = False
 
     def flatten_function(self) -> Callable[..., Any]:
         module, _, function = self.flattener.partition(":")
@@ -63,12 +67,13 @@ def _by_name(*entries):
 
 PROJECTIONS: dict[str, Projection] = _by_name(
     Projection("conformal", "proxygrid.flatten.lscm:conformal_uv", area_scaled=True, cut=True,
-               selectable=True, fallback=0, summary="least-squares conformal map (the default)"),
+               selectable=True, fallback=0, summary="least-squares conformal map (the default)", conformal=True),
     Projection("planar", "proxygrid.flatten.planar:planar_uv", area_scaled=False, cut=True,
                selectable=True, fallback=2, summary="projection on the fitted plane (fast, flat regions)"),
     Projection("boundary-first", "proxygrid.flatten.boundary_first:boundary_first_uv", area_scaled=False,
                cut=False, selectable=True, fallback=1,
-               summary="boundary-first conformal map (lengths kept where the surface leaves the sphere)"),
+               summary="boundary-first conformal map (lengths kept where the surface leaves the sphere)",
+               conformal=True),
     Projection("mean-value", "proxygrid.flatten.mean_value:mean_value_uv", area_scaled=True, cut=True,
                selectable=False, fallback=None, summary="mean-value embedding (the last resort: cannot fold)"),
 )

@@ -46,9 +46,11 @@ def vertex_metric(points: np.ndarray, uv: np.ndarray, faces: np.ndarray) -> np.n
     return out / np.where(weight > 0, weight, 1.0)[:, None]
 
 
-def node_metric(shape: tuple[int, int], loc, points: np.ndarray, uv: np.ndarray, faces: np.ndarray) -> Metric | None:
+def node_metric(shape: tuple[int, int], loc, points: np.ndarray, uv: np.ndarray, faces: np.ndarray, *,
+                shear: bool = True) -> Metric | None:
     """The solver's `Metric` on an (M, N) grid whose nodes were located in the lift triangles
-    (``loc``: a `transfer.Location` of the flattened nodes), or None on an isometric map."""
+    (``loc``: a `transfer.Location` of the flattened nodes), or None on an isometric map. Without
+    ``shear`` (a conformal map) the cross term is left out: the operator keeps its 13-point stencil."""
     m, n = shape
     vg = vertex_metric(points, uv, faces)
     g = np.full((m * n, 3), np.nan)
@@ -69,5 +71,5 @@ def node_metric(shape: tuple[int, int], loc, points: np.ndarray, uv: np.ndarray,
     bad = ~(det > 0)  # a degenerate average: no shear there
     cross = np.where(bad, 0.0, cross)
     det = np.where(bad, g[..., 0] * g[..., 2], det)
-    return metric_from_nodes(g[..., 0], g[..., 2], det, g12=cross)
+    return metric_from_nodes(g[..., 0], g[..., 2], det, g12=cross if shear else None)
 

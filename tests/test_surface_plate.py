@@ -71,9 +71,12 @@ def test_a_flat_piece_has_no_metric_and_a_curved_one_has():
         assert report.grids[0].metric is None  # the flat stencil, bit for bit
     curved = v.copy()
     curved[:, 2] = 0.3 * (curved[:, 0] ** 2 + curved[:, 1] ** 2)  # doubly curved: no map is an isometry
-    report = pg.DeformReport()
-    pg.deform((curved, f), [force], pg.Material(**MATERIAL), resolution=17, report=report)
-    assert report.grids[0].metric is not None
+    for projection, shear in (("conformal", False), ("boundary-first", False), ("planar", True)):
+        report = pg.DeformReport()
+        pg.deform((curved, f), [force], pg.Material(**MATERIAL), resolution=17, projection=projection, report=report)
+        metric = report.grids[0].metric
+        assert report.grids[0].method == projection and metric is not None
+        assert (metric.a_uv is not None) == shear  # conformal maps keep the 13-point stencil
 
 
 def test_the_planar_map_converges_to_the_same_dent(sphere):
