@@ -1,6 +1,6 @@
 """What the OBJ and PLY readers and writers share: the arrays a reader hands to `Mesh`, the tokens of a
-text, numbers parsed from byte ranges in one pass, corners split into vertices, polygons cut into
-triangles, and exact decimal text.
+text, numbers parsed from byte ranges in one pass, corners split into vertices, polygons and triangle
+strips cut into triangles, and exact decimal text.
 
 Nothing here loops in Python over vertices, faces or tokens: tokens and byte ranges are index arrays
 into the file's bytes, and one ``np.fromstring`` reads all the numbers of a kind at once.
@@ -162,6 +162,31 @@ def triangulate(corners: NDArray[np.int64], sizes: NDArray[np.int64], *, by_kind
         kind = np.where(sizes[polygon] == 3, 0, np.where(quad, 1 + j, 3))
         triangles = triangles[np.argsort(kind, kind="stable")]
     return triangles.astype(np.int64)
+
+
+def strip_triangles(indices: NDArray[np.int64], counts: NDArray[np.int64]) -> NDArray[np.int64]:
+    """Triangles of triangle strips: rows of `counts` indices one after another, where -1 (and each
+    row's end) restarts a strip.
+
+    Triangle k of a strip s is (s[k], s[k + 1], s[k + 2]) for even k and (s[k + 1], s[k], s[k + 2])
+    for odd k, so that all keep the strip's orientation. Strips shorter than 3 make none; degenerate
+    triangles (a repeated index, the glue between strips) are dropped.
+    """
+    indices = np.asarray(indices, dtype=np.int64)
+    counts = np.asarray(counts, dtype=np.int64)
+    row = np.repeat(np.arange(len(counts)), counts)
+    s = np.full(len(indices) + len(counts), -1, dtype=np.int64)  # a -1 after every row
+    s[np.arange(len(indices)) + row] = indices
+    stop = np.flatnonzero(s == -1)
+    start = np.zeros_like(stop)
+    start[1:] = stop[:-1] + 1
+    count = np.maximum(stop - start - 2, 0)
+    k = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
+    at = np.repeat(start, count) + k
+    odd = k % 2
+    triangles = np.column_stack([s[at + odd], s[at + 1 - odd], s[at + 2]])
+    a, b, c = triangles.T
+    return triangles[(a != b) & (b != c) & (a != c)]
 
 
 def text_rows(prefix: str, values: NDArray, number: str = "%r") -> str:
