@@ -6,7 +6,9 @@ the ASCII text, a structured dtype over the binary bytes; no Python loop over ro
 
 - ``vertex``: x, y, z (any numeric type), nx, ny, nz as normals, and (texture_u, texture_v), (u, v)
   or (s, t) as UVs. ``face``: the list ``vertex_indices`` (or ``vertex_index``), and optionally a
-  per-corner ``texcoord`` list (u, v for each corner). Other elements and properties are read past.
+  per-corner ``texcoord`` list (u, v for each corner). ``tristrips`` or ``triangle_strips``: an
+  integer list (``vertex_indices``, or any other name) of strips where -1 restarts a strip
+  (`strip_triangles`); their triangles follow the faces'. Other elements and properties are read past.
 - Vertices are kept as stored. Per-corner texcoords split a position that carries several UVs into
   one vertex per distinct position/UV pair (UVs compared to 1e-8), numbered as trimesh numbers them
   (`split_corners`), so that loading stays what it was; each copy keeps its position's normal.
@@ -14,6 +16,7 @@ the ASCII text, a structured dtype over the binary bytes; no Python loop over ro
   (a, i, i + 1) of larger polygons (`triangulate`, trimesh's order).
 - In a binary file a list has one length per element, that of its first row (as trimesh reads it);
   a row of another length, like missing or extra bytes, is reported as not matching the header.
+  Triangle strips are the exception: their element has a few rows of long lists, read row by row.
 - Bad input is one MeshError naming the file and what does not match the header.
 
 Writing: binary little endian (or ASCII), double x y z nx ny nz (s t) per vertex and uchar/int
@@ -28,7 +31,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._errors import MeshError
-from ._meshfile import MeshArrays, NotANumber, numbers, split_corners, text_rows, tokenize, triangulate
+from ._meshfile import (
+    MeshArrays,
+    NotANumber,
+    numbers,
+    split_corners,
+    strip_triangles,
+    text_rows,
+    tokenize,
+    triangulate,
+)
 from ._validate import mesh_array, mesh_faces
 
 if TYPE_CHECKING:
@@ -44,6 +56,8 @@ _TYPES = {
 }
 _FORMATS = {"ascii": "<", "binary_little_endian": "<", "binary_big_endian": ">"}
 _UV_NAMES = (("texture_u", "texture_v"), ("u", "v"), ("s", "t"))
+#: The elements that hold triangle strips.
+_STRIPS = ("tristrips", "triangle_strips")
 #: Per-corner texcoords closer than this are one UV (trimesh's merge tolerance, as 8 digits).
 _UV_DIGITS = 8
 
@@ -253,6 +267,9 @@ def _read_binary(label: str, header: _Header, body: bytes) -> dict[str, dict[str
     out = {}
     offset = 0
     for element in header.elements:
+        if element.name in _STRIPS:
+            out[element.name], offset = _binary_rows(label, element, body, offset)
+            continue
         dtype, lengths = _row_dtype(element, body, offset)
         if dtype is None or offset + element.rows * dtype.itemsize > len(body):
             raise _binary_mismatch(label, header, len(body))
@@ -274,6 +291,26 @@ def _read_binary(label: str, header: _Header, body: bytes) -> dict[str, dict[str
     if offset != len(body):
         raise _binary_mismatch(label, header, len(body))
     return out
+
+
+def _binary_rows(label: str, element: _Element, body: bytes, offset: int) -> tuple[dict[str, _Column], int]:
+    """The columns of an element whose lists change length from row to row (triangle strips: a few
+    rows, each read whole), and the offset after it."""
+    rows = []
+    for i in range(element.rows):
+        dtype, _ = _row_dtype(element._replace(rows=1), body, offset)
+        if dtype is None or offset + dtype.itemsize > len(body):
+            raise MeshError(f"{label}: {element.name} {i}: the binary PLY is truncated (the row runs past "
+                            "the end of the file)")
+        rows.append(np.frombuffer(body, dtype=dtype, count=1, offset=offset) if dtype.itemsize
+                    else np.zeros(1, dtype=dtype))
+        offset += dtype.itemsize
+    columns = {}
+    for j, p in enumerate(element.properties):
+        values = np.concatenate([r[f"p{j}"].reshape(-1) for r in rows] or [np.empty(0, p.type)])
+        counts = None if p.count is None else np.array([r[f"n{j}"][0] for r in rows], dtype=np.int64)
+        columns[p.name] = _Column(values, counts)
+    return columns, offset
 
 
 def _row_dtype(element: _Element, body: bytes, offset: int) -> tuple[np.dtype | None, dict[int, int]]:
@@ -335,8 +372,12 @@ def _mesh(label: str, header: _Header, elements: dict[str, dict[str, _Column]]) 
     face = elements.get("face", {})
     index = next((face[k] for k in ("vertex_indices", "vertex_index") if k in face),
                  next(iter(face.values())) if len(face) == 1 else None)
-    if index is None or index.counts is None or not (index.counts >= 3).any():
+    strips = [_strips(label, e.name, elements[e.name], n) for e in header.elements if e.name in _STRIPS]
+    strips = np.concatenate(strips) if strips else np.empty((0, 3), dtype=np.int64)
+    if not len(strips) and (index is None or index.counts is None or not (index.counts >= 3).any()):
         raise MeshError(f"{label}: the file has vertices but no faces")
+    if index is None or index.counts is None:  # strips only
+        index = _Column(np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64))
     sizes = index.counts
     short = np.flatnonzero(sizes < 3)
     if len(short):
@@ -344,9 +385,12 @@ def _mesh(label: str, header: _Header, elements: dict[str, dict[str, _Column]]) 
     vertices = mesh_array(label, "vertices", np.column_stack([vertex[c].values for c in "xyz"]), 3,
                           item="vertex")
     corners = index.values.astype(np.int64)
-    faces = mesh_faces(label, triangulate(corners, sizes, by_kind=True), n, owner="the file")
+    faces = mesh_faces(label, np.concatenate([triangulate(corners, sizes, by_kind=True), strips]), n,
+                       owner="the file")
     normals = _scalars(vertex, ("nx", "ny", "nz"))
     texcoord = face.get("texcoord")
+    if texcoord is not None and len(strips):
+        raise MeshError(f"{label}: the file has per-corner texcoords and triangle strips, which carry none")
     if texcoord is None or texcoord.counts is None:
         uv = next((uv for names in _UV_NAMES if (uv := _scalars(vertex, names)) is not None), None)
         return MeshArrays(vertices, faces, uv, normals)
@@ -369,6 +413,29 @@ def _mesh(label: str, header: _Header, elements: dict[str, dict[str, _Column]]) 
         corner_uv[first][pick_uv].astype(np.float64),
         None if normals is None else normals[pick],
     )
+
+
+def _strips(label: str, name: str, columns: dict[str, _Column], n: int) -> NDArray[np.int64]:
+    """The triangles of the strips element `name`: its list ``vertex_indices`` (or ``vertex_index``,
+    or else its first integer list), -1 (or an unsigned type's largest value) restarting a strip."""
+    lists = {k: c for k, c in columns.items() if c.counts is not None}
+    integer = [k for k, c in lists.items() if c.values.dtype.kind in "iu"]
+    key = next((k for k in ("vertex_indices", "vertex_index") if k in lists),
+               integer[0] if integer else next(iter(lists), None))
+    if key is None:
+        raise MeshError(f"{label}: {name} has no list property (the strips' vertex indices)")
+    strip = lists[key]
+    if strip.values.dtype.kind not in "iu":
+        raise MeshError(f"{label}: {name}: {key} is a list of {strip.values.dtype.name}, not of integers")
+    values = strip.values.astype(np.int64)
+    if strip.values.dtype.kind == "u":
+        values[strip.values == np.iinfo(strip.values.dtype).max] = -1
+    bad = np.flatnonzero((values < -1) | (values >= n))
+    if len(bad):
+        row = int(np.searchsorted(np.cumsum(strip.counts), bad[0], side="right"))
+        raise MeshError(f"{label}: {name} {row} refers to vertex {values[bad[0]]}, but the file has {n} "
+                        f"vertices ({len(bad)} of its {len(values)} indices are out of range)")
+    return strip_triangles(values, strip.counts)
 
 
 def _scalars(columns: dict[str, _Column], names: tuple[str, ...]) -> NDArray[np.float64] | None:
