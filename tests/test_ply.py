@@ -187,3 +187,88 @@ def test_write_ply_is_exact_and_keeps_the_order(binary):
     np.testing.assert_array_equal(back.faces, mesh.faces)
     if not binary:
         assert data.endswith(b"\n3 0 1 2\n")
+
+
+# Triangle strips over a 3 x 4 grid of vertices (row r, column j is vertex 4 r + j): one strip per row of
+# quads, top and bottom corners alternating, and the same triangles written as a face element.
+GRID = np.column_stack([np.tile(np.arange(4.0), 3), np.repeat(np.arange(3.0), 4), RNG.random(12)])
+ROW_STRIPS = [[4 * r + j + 4 * k for j in range(4) for k in (0, 1)] for r in range(2)]
+GRID_TRIANGLES = [t for r in range(2) for j in range(3) for t in (
+    [4 * r + j, 4 * r + j + 4, 4 * r + j + 1], [4 * r + j + 1, 4 * r + j + 4, 4 * r + j + 5])]
+
+
+def strip_ply(fmt, strips, faces=(), name="tristrips", index="int", order="<"):
+    """A PLY of GRID with the face element `faces` and the strips element `name` of rows `strips`."""
+    head = (f"ply\nformat {fmt} 1.0\nelement vertex 12\nproperty double x\nproperty double y\n"
+            f"property double z\nelement face {len(faces)}\n{INDICES}element {name} {len(strips)}\n"
+            f"property list int {index} vertex_indices\nend_header\n").encode()
+    if fmt == "ascii":
+        rows = [" ".join(map(str, [len(r), *r])) + "\n" for r in [*faces, *strips]]
+        return head + "".join(repr(float(c)) + (" " if i % 3 < 2 else "\n")
+                              for i, c in enumerate(GRID.ravel())).encode() + "".join(rows).encode()
+    kind = {"int": "i4", "float": "f4", "uint": "u4"}[index]
+    lists = [np.array([3], order + "u1").tobytes() + np.array(f, order + "i4").tobytes() for f in faces]
+    lists += [np.array([len(r)], order + "i4").tobytes() + np.array(r, order + kind).tobytes() for r in strips]
+    return head + GRID.astype(order + "f8").tobytes() + b"".join(lists)
+
+
+def oriented(faces):
+    """The triangles as a sorted list, each turned to start at its smallest corner (winding kept)."""
+    faces = np.asarray(faces)
+    turn = np.argmin(faces, axis=1)[:, None]
+    return sorted(map(tuple, np.take_along_axis(faces, (turn + np.arange(3)) % 3, axis=1).tolist()))
+
+
+TWO_STRIPS = [ROW_STRIPS[0] + [-1] + ROW_STRIPS[1]]
+
+
+@pytest.mark.parametrize("fmt, order", [("ascii", "<"), ("binary_little_endian", "<"), ("binary_big_endian", ">")])
+def test_triangle_strips_load_as_the_grid_triangles(fmt, order):
+    expected = read_ply("f.ply", ascii_ply(GRID_TRIANGLES, GRID, [("double", c) for c in "xyz"]))
+    for strips, name in ((TWO_STRIPS, "tristrips"), (ROW_STRIPS, "triangle_strips")):  # a restart, rows
+        mesh = read_ply("m.ply", strip_ply(fmt, strips, name=name, order=order))
+        assert oriented(mesh.faces) == oriented(expected.faces) == oriented(GRID_TRIANGLES)
+        assert len(mesh.faces) == 12
+        np.testing.assert_array_equal(mesh.vertices, GRID)
+    if fmt != "ascii":  # an unsigned list restarts at its largest value (-1 as written by a C cast)
+        uint = [np.array(TWO_STRIPS[0]).astype(np.uint32).tolist()]
+        np.testing.assert_array_equal(read_ply("m.ply", strip_ply(fmt, uint, order=order, index="uint")).faces,
+                                      read_ply("m.ply", strip_ply(fmt, TWO_STRIPS, order=order)).faces)
+
+
+def test_strip_triangles_alternate_and_drop_glue_and_short_strips():
+    np.testing.assert_array_equal(read_ply("m.ply", strip_ply("ascii", [[0, 4, 1, 5, 2]])).faces,
+                                  [[0, 4, 1], [1, 4, 5], [1, 5, 2]])
+    glued = [ROW_STRIPS[0] + [ROW_STRIPS[0][-1], ROW_STRIPS[1][0]] + ROW_STRIPS[1]]  # 4 degenerate between
+    short = [[0, 1, -1, 2], [5, 6], [-1, -1, *ROW_STRIPS[0], -1]]  # strips of 2, 1, 2, 0 corners make none
+    for fmt in ("ascii", "binary_big_endian"):
+        order = ">" if "big" in fmt else "<"
+        restart = read_ply("m.ply", strip_ply(fmt, TWO_STRIPS, order=order)).faces
+        np.testing.assert_array_equal(read_ply("m.ply", strip_ply(fmt, glued, order=order)).faces, restart)
+        np.testing.assert_array_equal(read_ply("m.ply", strip_ply(fmt, short + [ROW_STRIPS[1]], order=order)).faces,
+                                      restart)
+
+
+@pytest.mark.parametrize("fmt", ["ascii", "binary_little_endian"])
+def test_faces_then_strips(fmt):
+    mesh = read_ply("m.ply", strip_ply(fmt, [ROW_STRIPS[1]], faces=GRID_TRIANGLES[:6]))
+    np.testing.assert_array_equal(mesh.faces[:6], GRID_TRIANGLES[:6])
+    assert oriented(mesh.faces[6:]) == oriented(GRID_TRIANGLES[6:])
+
+
+BAD_STRIPS = {
+    strip_ply("ascii", [[0, 1, 2], [3, 4, 99]]): "m.ply: tristrips 1 refers to vertex 99, but the file has 12 vertices",
+    strip_ply("binary_little_endian", [[0, 1, -2]], name="triangle_strips"):
+        "m.ply: triangle_strips 0 refers to vertex -2",
+    strip_ply("ascii", [[0, 1, 2]], index="float"):
+        "m.ply: tristrips: vertex_indices is a list of float32, not of integers",
+    strip_ply("binary_little_endian", [[0, 1, 2]])[:-4]: "m.ply: tristrips 0: the binary PLY is truncated",
+    strip_ply("ascii", [[0, 1, -1, 2]]): "m.ply: the file has vertices but no faces",
+}
+
+
+@pytest.mark.parametrize("data", list(BAD_STRIPS))
+def test_bad_strips_name_the_element(data):
+    with pytest.raises(MeshError) as info:
+        read_ply("m.ply", data)
+    assert BAD_STRIPS[data] in str(info.value), str(info.value)
