@@ -1,4 +1,5 @@
-"""The errors proxygrid raises for bad input: ValueError subclasses that name what is wrong."""
+"""The errors proxygrid raises for bad input (ValueError subclasses that name what is wrong), and the
+warning it issues for what a deformation did but should not go unsaid (`ProxygridWarning`)."""
 
 
 class ProxygridError(ValueError):
@@ -11,3 +12,9 @@ class MeshError(ProxygridError):
 
 class SceneError(ProxygridError):
     """A scene (or scene file) that cannot be used: the message names the field and the problem."""
+
+
+class ProxygridWarning(UserWarning):
+    """Something a deformation did that the user should know: a region that catches nothing, a piece
+    left unmoved, a radius that makes no sense, an unphysical dent. The message names the force (its
+    index in the forces list) and the piece (its vertex count and where it is)."""

@@ -10,6 +10,13 @@ NORMAL_MATCH_TOLERANCE = 1e-6
 """Two copies of a welded vertex whose input normals agree to this (per component) share one
 recomputed normal on save; copies whose normals differ more (a hard edge) keep their own."""
 
+# --------------------------------------------------------------------------- grid (step 4)
+MIN_ACTIVE_NODES = 13
+"""A piece whose grid has fewer active nodes than the 13-point stencil's own footprint is too small to
+solve alone (left unmoved and said), where the grid is fine enough that the force's whole disc would
+hold that many (pi R^2 / h^2 >= MIN_ACTIVE_NODES); on a coarser grid every piece is as coarse, and is
+solved."""
+
 # --------------------------------------------------------------------------- select (step 1)
 BOX_BALL_MARGIN = 1.05
 """The box region's patch is gathered from the ball around its square, this much wider."""

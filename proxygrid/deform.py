@@ -8,6 +8,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from ._errors import ProxygridError
+from ._warn import emit
 from .mesh import load_mesh
 from .model import Force, Material
 from .pipeline import GridOptions, check_forces_fit, static_path
@@ -64,12 +65,20 @@ def deform(
     frame : float
         The frame at which keyframed values are read.
     report : DeformReport, optional
-        Filled with the grids built, the pieces skipped and seconds by stage.
+        Filled with the grids built, the pieces skipped, seconds by stage and the warnings.
 
     Returns
     -------
     (n, 3) float
         The deformed vertices, in the input's vertex order.
+
+    Warns
+    -----
+    ProxygridWarning
+        For each thing the user must be told (also in ``report.warnings``): a force's region that
+        catches no vertex, a piece left unmoved (a closed piece or an open sheet wholly inside the
+        sphere, a piece no map can flatten, one too small for the grid), a force radius beyond the
+        deformation radius, a peak displacement beyond it.
     """
     m = load_mesh(mesh)
     options = GridOptions.checked(resolution, spacing, projection, region, u_axis)
@@ -80,8 +89,10 @@ def deform(
     check_forces_fit([f.kind for f in forces], region)
     mat = material.at(frame)
     report = DeformReport() if report is None else report
+    before = len(report.warnings)
     result = static_path(prepared(m), [f.at(frame) for f in forces], mat.coefficients, mat.slopes, options, report)
     t = time.perf_counter()
     out = m.vertices + m.unweld(result.displacement)
     report.add_time("transfer", time.perf_counter() - t)
+    emit(report.warnings[before:])
     return out

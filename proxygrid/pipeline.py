@@ -11,6 +11,7 @@ whose regions overlap; `static_path` runs all six for the static solution, the o
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field, replace
 from typing import Any, Sequence
@@ -21,6 +22,8 @@ from solver import Coefficients
 
 from . import writeback
 from ._errors import ProxygridError, SceneError
+from ._tolerances import MIN_ACTIVE_NODES
+from ._warn import left_still, missed, note, peak, radii, subject
 from .flatten.piece import flatten_piece
 from ._validate import choice, direction_vector, first_unfit_force, resolution_or_spacing
 from .cut import cut_piece
@@ -29,6 +32,7 @@ from .registry import DEFAULT_PROJECTION, DEFAULT_REGION, REGIONS, projection_na
 from .select import PreparedMesh, group_forces, select
 from .solve import needs_solve, solve_static
 from .stats import DeformReport
+from .topology import border_edges
 
 
 @dataclass(frozen=True, eq=False)
@@ -80,37 +84,71 @@ def build_grids(
     options: GridOptions,
     report: DeformReport,
     timings: dict[str, float] | None = None,
+    labels: Sequence[int | None] | None = None,
 ) -> list[ProxyGrid]:
     """Stages 1 to 4 for one group of forces: every proxy grid its region needs, one per piece.
 
-    A closed piece wholly inside a region, or one that no map can flatten, is left unmoved and
-    said in ``report``. With ``timings``, seconds are added under "region", "projection" (cut
-    and flatten) and "grid".
+    ``labels`` are the forces' indices in the user's forces list (None: a wake sphere), default
+    0, 1, ...; the warnings name them. A region that catches no vertex, and a piece left unmoved
+    (`_left_still`), are noted in ``report.warnings`` (and the piece in ``report.skipped``). With
+    ``timings``, seconds are added under "region", "projection" (cut and flatten) and "grid".
     """
+    labels = list(range(len(states))) if labels is None else list(labels)
+    who = subject(labels)
     t = time.perf_counter()
     selection = select(prep, states, options.region)
     t = _add(timings, "region", t)
+    if not selection.pieces:
+        for label, state in zip(labels, states, strict=True):
+            if label is not None:
+                note(report.warnings, missed(label, state))
     grids = []
     for piece in selection.pieces:
         if piece.enclosed and not REGIONS[options.region].square:
-            report.skipped.append(
-                f"a closed piece of {piece.vertices.size} vertices lies wholly inside the sphere: left unmoved"
-            )
-            report.unmoved.append(piece.vertices[piece.inside])
+            _left_still(report, prep, piece, who, *_enclosed_words(piece))
             continue
         try:
             cut = cut_piece(prep, piece, selection.shapes, projection=options.projection, region=options.region)
             flat = flatten_piece(cut, states, projection=options.projection, region=options.region,
                                  u_axis=options.u_axis)
             t = _add(timings, "projection", t)
-            grids.append(build_grid(cut, flat, states, region=options.region, resolution=options.resolution,
-                                    spacing=options.spacing))
+            proxy = build_grid(cut, flat, states, region=options.region, resolution=options.resolution,
+                               spacing=options.spacing)
             t = _add(timings, "grid", t)
         except ProxygridError as err:
-            report.skipped.append(f"a piece of {piece.vertices.size} vertices was not deformed: {err}")
-            report.unmoved.append(piece.vertices[piece.inside])
+            _left_still(report, prep, piece, who, "a piece", f"was not deformed: {err}: left unmoved")
             t = time.perf_counter()
+            continue
+        active = int(proxy.active.sum())
+        if not REGIONS[options.region].square and _too_small(active, proxy.h, states):
+            _left_still(report, prep, piece, who, "a piece", f"is too small to solve alone: {active} active "
+                        f"grid nodes, fewer than the {MIN_ACTIVE_NODES} of the 13-point stencil: left unmoved")
+            continue
+        grids.append(proxy)
     return grids
+
+
+def _enclosed_words(piece: Any) -> tuple[str, str]:
+    """What a piece wholly inside the region is: closed (no border edge), or an open sheet."""
+    if len(border_edges(piece.faces, piece.vertices.size)) == 0:
+        return "a closed piece", "lies wholly inside the sphere: left unmoved"
+    return "an open sheet", "lies wholly inside the sphere: left unmoved (no part of it outside holds it)"
+
+
+def _too_small(active: int, h: float, states: Sequence[Any]) -> bool:
+    """Fewer active nodes than MIN_ACTIVE_NODES on a grid where the force's whole disc holds more."""
+    radius = max(s.deform_radius for s in states)
+    return active < MIN_ACTIVE_NODES <= math.pi * radius**2 / h**2
+
+
+def _left_still(report: DeformReport, prep: PreparedMesh, piece: Any, who: str, what: str, why: str) -> None:
+    """The one place a piece that cannot be solved alone is given up: it stays still, and is said in
+    ``report`` (skipped, unmoved, warnings). Hook: the change that makes such pieces follow the
+    surface they sit on (DESIGN.md step 1; issue 15) decides here instead, and notes "made to follow"."""
+    message = left_still(who, prep.vertices, piece, what, why)
+    report.skipped.append(str(message))
+    report.unmoved.append(piece.vertices[piece.inside])
+    note(report.warnings, message)
 
 
 @dataclass(eq=False)
@@ -143,12 +181,17 @@ def static_path(
 ) -> StaticResult:
     """All six stages for the static solution (t -> infinity) under the forces that are on:
     select, cut, flatten and grid per group (`build_grids`), then solve and transfer per grid.
-    Seconds by stage are added to ``report.timings``."""
+    ``states`` are the user's forces in order (their indices name them in warnings). Seconds by
+    stage are added to ``report.timings``; what the user must be told, to ``report.warnings``."""
     result = StaticResult(np.zeros_like(prep.vertices))
-    states = [s for s in states if s.on]
+    for i, s in enumerate(states):
+        note(report.warnings, radii(i, s))
+    labels = [i for i, s in enumerate(states) if s.on]
+    states = [states[i] for i in labels]
     for group in group_forces(states):
         group_states = [states[i] for i in group]
-        for proxy in build_grids(prep, group_states, options, report, report.timings):
+        group_labels = [labels[i] for i in group]
+        for proxy in build_grids(prep, group_states, options, report, report.timings, group_labels):
             report.grids.append(proxy)
             result.grids.append(proxy)
             load = proxy.load(group_states)
@@ -162,4 +205,6 @@ def static_path(
             _add(report.timings, "transfer", t1)
             result.grid_displacement.append(q)
             result.solves += 1
+            radius = max(s.deform_radius for s in group_states)
+            note(report.warnings, peak(subject(group_labels), prep.vertices, proxy, q, radius))
     return result

@@ -44,6 +44,7 @@ from .select import group_forces, prepared
 from .solve import make_stepper, stiffness_only
 from .stats import DeformReport, FrameStats, RunSummary, zero_times
 from .wake import sphere_key, wake, without_contained
+from ._warn import emit, note, peak, radii, subject
 
 SKIP_START = "at or before start_frame: the rest mesh"
 SKIP_REST = "no load, no slope and at rest"
@@ -67,6 +68,8 @@ class _Group:
     spheres: list[ForceState]
     patches: list[_Patch] = field(default_factory=list)
     unmoved: list[str] = field(default_factory=list)  # pieces of the region left unmoved, and why
+    warnings: list[str] = field(default_factory=list)  # what building its grids had to say
+    labels: list[int | None] = field(default_factory=list)  # the spheres' indices in Scene.forces
 
 
 @dataclass(eq=False)
@@ -79,6 +82,7 @@ class _Work:
     touched: list[np.ndarray] = field(default_factory=list)
     grid_disp: list[np.ndarray] = field(default_factory=list)
     plastic_changed: bool = False
+    notes: list[str] = field(default_factory=list)  # this frame's warnings (`proxygrid._warn`)
 
     def lap(self, stage: str, since: float) -> float:
         now = time.perf_counter()
@@ -169,6 +173,10 @@ class Scene:
         self._weld_starts: np.ndarray | None = None
         self.substeps = _count_substeps(self.fps, self.dt)
         self._summary = RunSummary(time=zero_times())
+        self._warned: set[str] = set()  # the conditions warned about: each once per scene
+        for i, f in enumerate(self.forces):
+            if all(f.tracks[name].frames.size == 1 for name in ("force_radius", "deform_radius")):
+                emit([w for w in [radii(i, f.at(0.0))] if w is not None], self._warned)
         self._restart()
 
     # ------------------------------------------------------------------ public
@@ -214,8 +222,9 @@ class Scene:
         stats = FrameStats(
             solves=result.solves, factorizations=result.solves, skipped=None if result.solves else SKIP_REST,
             time=report.timings, grids=result.grids, grid_displacement=result.grid_displacement,
-            unmoved=list(report.skipped),
+            unmoved=list(report.skipped), warnings=list(report.warnings),
         )
+        emit(stats.warnings, self._warned)
         d = self.mesh.unweld(result.displacement)
         return Frame(int(frame), self.mesh.vertices + d, d, stats)
 
@@ -241,6 +250,7 @@ class Scene:
 
     def _record(self, frame: Frame) -> Frame:
         self._summary.add(frame.stats)
+        emit(frame.stats.warnings, self._warned)
         self._last = frame
         return frame
 
@@ -265,13 +275,14 @@ class Scene:
             return []
         return wake(self._spheres, self._prep.vertices[ids[moving]], current)
 
-    def _build_group(self, key: tuple, spheres: list[ForceState], mat, work: _Work) -> _Group:
+    def _build_group(self, key: tuple, spheres: list[ForceState], labels: list[int | None], mat,
+                     work: _Work) -> _Group:
         """A new region's grids (the pipeline's stages 1 to 4), their steppers, and the motion
         carried onto them through the mesh."""
-        group = _Group(key, spheres)
+        group = _Group(key, spheres, labels=labels)
         report = DeformReport()
-        proxies = build_grids(self._prep, spheres, self._options_for(spheres), report, work.timings)
-        group.unmoved = list(report.skipped)
+        proxies = build_grids(self._prep, spheres, self._options_for(spheres), report, work.timings, labels)
+        group.unmoved, group.warnings = list(report.skipped), list(report.warnings)
         for proxy in proxies:
             t0 = time.perf_counter()
             stepper = make_stepper(proxy, mat.coefficients, mat.slopes, self.substep, self.scheme)
@@ -286,17 +297,21 @@ class Scene:
             group.patches.append(_Patch(proxy, stepper))
         return group
 
-    def _groups_of(self, spheres: list[ForceState], mat, work: _Work) -> dict[tuple, _Group]:
-        """This frame's groups: kept where their places did not change, built where they did."""
+    def _groups_of(
+        self, spheres: list[ForceState], label_of: dict[tuple, int], mat, work: _Work
+    ) -> dict[tuple, _Group]:
+        """This frame's groups: kept where their places did not change, built where they did.
+        ``label_of``: the index in ``forces`` of each pushing force, by its `sphere_key`."""
         groups: dict[tuple, _Group] = {}
         for members in group_forces(spheres):
             g_spheres = [spheres[i] for i in members]
+            labels = [label_of.get(sphere_key(s)) if s.on else None for s in g_spheres]
             key = tuple(sorted(sphere_key(s) for s in g_spheres))
             group = self._groups.get(key)
             if group is None:
-                group = self._build_group(key, g_spheres, mat, work)
+                group = self._build_group(key, g_spheres, labels, mat, work)
             else:
-                group.spheres = g_spheres  # same places; magnitudes and directions of this frame
+                group.spheres, group.labels = g_spheres, labels  # same places; this frame's values
             groups[key] = group
         return groups
 
@@ -305,10 +320,15 @@ class Scene:
         work = _Work()
         mat = self.material.at(k)
         t0 = time.perf_counter()
-        pushing = [s for s in (f.at(k) for f in self.forces) if s.on]
+        label_of, pushing = {}, []
+        for i, s in enumerate(f.at(k) for f in self.forces):
+            if s.on:
+                label_of.setdefault(sphere_key(s), i)
+                pushing.append(s)
+                note(work.notes, radii(i, s))
         spheres = without_contained(pushing + self._wake(WAKE_TOL * self._peak, pushing))
         work.lap("region", t0)
-        groups = self._groups_of(spheres, mat, work)
+        groups = self._groups_of(spheres, label_of, mat, work)
         # the previous frame's field is read by the carry above; from here on it is this frame's
         self._disp[self._ids] = 0.0
         self._vel[self._ids] = 0.0
@@ -352,6 +372,8 @@ class Scene:
             writeback.add_displacement(self._disp, proxy, q_now)
             writeback.add_displacement(self._vel, proxy, st.velocity)
             work.touched.append(proxy.moved)
+            radius = max(s.deform_radius for s in group.spheres)
+            note(work.notes, peak(subject(group.labels), self._prep.vertices, proxy, q_now, radius))
         work.lap("transfer", t3)
 
     def _substeps(self, patch: _Patch, load: np.ndarray, signature: tuple, mat, work: _Work) -> None:
@@ -414,7 +436,8 @@ class Scene:
             time=work.timings,
             grids=[p.proxy for g in groups.values() for p in g.patches],
             grid_displacement=work.grid_disp,
-            unmoved=[note for g in groups.values() for note in g.unmoved],
+            unmoved=[why for g in groups.values() for why in g.unmoved],
+            warnings=list(dict.fromkeys([w for g in groups.values() for w in g.warnings] + work.notes)),
         )
         return Frame(k, stats=stats, arrays=self._arrays)
 

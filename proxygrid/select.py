@@ -70,7 +70,8 @@ class Piece(NamedTuple):
     inside : (p,) bool
         Which of the piece's vertices lie inside a sphere.
     enclosed : bool
-        Every vertex inside: a closed piece with no edge to hold it (left unmoved).
+        Every vertex inside: a closed piece, or an open sheet wholly inside, with no part outside
+        the region to hold it (left unmoved).
     """
 
     vertices: np.ndarray

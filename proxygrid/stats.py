@@ -13,6 +13,8 @@ from typing import Any
 
 import numpy as np
 
+from ._warn import key_of
+
 #: The stages a frame's time is reported in, seconds.
 STAGES = ("region", "projection", "grid", "factorization", "solve", "transfer")
 
@@ -59,12 +61,17 @@ class DeformReport:
         Welded indices of vertices inside a region that were left unmoved (closed or failed pieces).
     timings : dict
         Seconds by stage: region, projection, grid, solve, transfer.
+    warnings : list of str
+        What the user must be told (each also issued as a `proxygrid.ProxygridWarning`): a region
+        that catches no vertex, a piece left unmoved, a force radius beyond the deformation radius,
+        a peak displacement beyond it. Each names the force and the piece.
     """
 
     grids: list = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)
     unmoved: list[np.ndarray] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
 
     def add_time(self, stage: str, seconds: float) -> None:
         self.timings[stage] = self.timings.get(stage, 0.0) + seconds
@@ -88,6 +95,9 @@ class FrameStats(_ItemAccess):
         Each grid's node displacement as solved.
     unmoved : list of str
         Pieces of a region left unmoved (such as a closed piece wholly inside a sphere), each with why.
+    warnings : list of str
+        What the user must be told about this frame (as `DeformReport.warnings`); a scene issues
+        each condition as a `proxygrid.ProxygridWarning` once, but every frame it holds in lists it.
     render : str or None
         Set by `proxygrid.render.render_frames`: "rendered" or "copied".
     """
@@ -100,12 +110,15 @@ class FrameStats(_ItemAccess):
     grids: list = field(default_factory=list)
     grid_displacement: list = field(default_factory=list)
     unmoved: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
     render: str | None = None
 
     def as_dict(self, *, arrays: bool = False) -> dict[str, Any]:
-        """The plain values (for JSON): counts, skipped, time, unmoved, render; with ``arrays``
-        also the grids and their displacements."""
-        out = {k: getattr(self, k) for k in ("solves", "factorizations", "substeps", "skipped", "unmoved")}
+        """The plain values (for JSON): counts, skipped, time, unmoved, warnings, render; with
+        ``arrays`` also the grids and their displacements."""
+        keys = ("solves", "factorizations", "substeps", "skipped", "unmoved")
+        out = {k: getattr(self, k) for k in keys}
+        out["warnings"] = [str(w) for w in self.warnings]
         out["time"] = dict(self.time)
         if self.render is not None:
             out["render"] = self.render
@@ -116,8 +129,9 @@ class FrameStats(_ItemAccess):
 
 @dataclass
 class RunSummary(_ItemAccess):
-    """What a run did so far: frames, solves, factorizations, substeps, skipped frames by reason
-    and seconds by stage."""
+    """What a run did so far: frames, solves, factorizations, substeps, skipped frames by reason,
+    seconds by stage, and ``warnings``: each condition warned about (`proxygrid._warn.Note.key`,
+    the message without what changes from frame to frame) and the number of frames that listed it."""
 
     frames: int = 0
     solves: int = 0
@@ -125,6 +139,7 @@ class RunSummary(_ItemAccess):
     substeps: int = 0
     skipped: dict[str, int] = field(default_factory=dict)
     time: dict[str, float] = field(default_factory=dict)
+    warnings: dict[str, int] = field(default_factory=dict)
 
     def add(self, stats: FrameStats) -> None:
         """Count one frame."""
@@ -136,6 +151,8 @@ class RunSummary(_ItemAccess):
             self.skipped[stats.skipped] = self.skipped.get(stats.skipped, 0) + 1
         for k, v in stats.time.items():
             self.time[k] = self.time.get(k, 0.0) + v
+        for key in dict.fromkeys(key_of(w) for w in stats.warnings):
+            self.warnings[key] = self.warnings.get(key, 0) + 1
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
