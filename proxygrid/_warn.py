@@ -93,7 +93,7 @@ def _piece_words(vertices: np.ndarray, piece: Any) -> tuple[str, str]:
 
 def missed(label: int, state: Any) -> Note:
     """A force whose deformation region catches no vertex."""
-    what = f"forces[{label}]: its deformation region (center {_point(state.center)}, radius {state.deform_radius:g})"
+    what = f"forces[{label}]: its deformation region (center {_point(state.center)}, radius {state.deform_radius:.3g})"
     tail = " catches no vertex of the mesh: nothing moves"
     return Note(what + tail, f"forces[{label}]: its deformation region" + tail)
 
@@ -108,9 +108,10 @@ def radii(label: int, state: Any) -> Note | None:
     """A force whose force radius exceeds its deformation radius, or None."""
     if state.force_radius <= state.deform_radius:
         return None
+    head = f"forces[{label}]: its force radius"
     tail = ": the load reaches no farther than the deformation radius"
-    return Note(f"forces[{label}]: its force radius {state.force_radius:g} exceeds its deformation radius "
-                f"{state.deform_radius:g}" + tail, f"forces[{label}]: its force radius exceeds its deformation radius")
+    return Note(f"{head} {state.force_radius:.3g} exceeds its deformation radius {state.deform_radius:.3g}{tail}",
+                f"{head} exceeds its deformation radius")
 
 
 def peak(who: str, vertices: np.ndarray, proxy: Any, q: np.ndarray, radius: float) -> Note | None:
@@ -120,6 +121,6 @@ def peak(who: str, vertices: np.ndarray, proxy: Any, q: np.ndarray, radius: floa
         return None
     count, at = _piece_words(vertices, proxy.piece)
     tail = ": an unphysical dent (lower the magnitude or stiffen the material)"
-    return Note(f"{who}: the peak displacement {top:.3g} exceeds the deformation radius {radius:g} "
+    return Note(f"{who}: the peak displacement {top:.3g} exceeds the deformation radius {radius:.3g} "
                 f"({top / radius:.3g} times) on the grid of the piece {count}{at}" + tail,
                 f"{who}: the peak displacement exceeds the deformation radius on the piece {count}" + tail)

@@ -2,7 +2,8 @@
 
 Frames go to ``DIR/<mesh name>.0001.obj`` (the frame number zero-padded to 4 digits), a static
 deformation to ``DIR/<mesh name>.static.obj``; each file is written atomically. An interrupted run
-keeps the frames already written and leaves no partial file.
+keeps the frames already written and leaves no partial file. Each distinct `ProxygridWarning` of
+the run is one line on stderr, ``proxygrid: warning: ...``, and the run still exits 0.
 """
 
 from __future__ import annotations
@@ -10,11 +11,13 @@ from __future__ import annotations
 import sys
 import tempfile
 import time
+import warnings
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ._errors import ProxygridWarning
 from .cli_options import EXIT_INTERRUPTED, EXIT_OK, PROG, CommandError
 from .cli_render import HeldFrames, check_movie_tools, checked_options, render_held
 from .cli_report import frame_record, progress, run_record, summary_text, write_json
@@ -131,13 +134,28 @@ def _write_frames(job: Job, scene: Any, name: str, targets: list[Path], held: He
     return records, writing
 
 
+def _say_warnings(caught: list[warnings.WarningMessage]) -> None:
+    """Each distinct `ProxygridWarning` of a run as one line on stderr (also under --quiet: they are
+    problems, not progress); any other warning caught is shown as it would have been."""
+    said: set[str] = set()
+    for w in caught:
+        if not issubclass(w.category, ProxygridWarning):
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno, w.file, w.line)
+        elif str(w.message) not in said:
+            said.add(str(w.message))
+            print(f"{PROG}: warning: {w.message}", file=sys.stderr)
+
+
 def _execute_in(job: Job, name: str, targets: list[Path], images: list[Path]) -> int:
     if job.render is not None:
         job.render = checked_options(job.render)
     wall = time.perf_counter()
-    scene = job.build()
-    held = HeldFrames(scene.mesh.vertices, "grid" in job.render.overlays) if job.render is not None else None
-    written = _write_frames(job, scene, name, targets, held)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ProxygridWarning)
+        scene = job.build()
+        held = HeldFrames(scene.mesh.vertices, "grid" in job.render.overlays) if job.render is not None else None
+        written = _write_frames(job, scene, name, targets, held)
+    _say_warnings(caught)
     if written is None:
         return EXIT_INTERRUPTED
     records, writing = written

@@ -13,6 +13,7 @@ from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
+from ._warn import key_of
 from .cli_options import CommandError
 from .stats import FrameStats, RunSummary
 
@@ -83,7 +84,8 @@ def run_record(summary: Any, static_frame: dict[str, Any] | None, writing: float
     if static_frame is not None:
         reason = static_frame.get("skipped")
         out = {key: static_frame.get(key, 0) for key in COUNTS}
-        out.update(frames=1, skipped={reason: 1} if reason else {}, time=dict(static_frame.get("time", {})))
+        out.update(frames=1, skipped={reason: 1} if reason else {}, time=dict(static_frame.get("time", {})),
+                   warnings={key_of(w): 1 for w in static_frame.get("warnings", [])})
     else:
         out = record(summary, SUMMARY_KEYS)
     out["time"] = {**dict(out.get("time", {})), "writing": writing}
