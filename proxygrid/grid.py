@@ -185,7 +185,7 @@ def _hold_small_loops(active: np.ndarray, split: SplitPatch, border: np.ndarray,
 
 
 
-def _reach(piece: Piece, points: np.ndarray, uv: np.ndarray, states, shapes) -> np.ndarray:
+def _reach(points: np.ndarray, uv: np.ndarray, states, shapes) -> np.ndarray:
     """How far each force's region reaches from (u,v) = 0: its radius plus the (u,v) offset of the
     piece vertex nearest its center (of both ends for a force along a segment)."""
     radii = np.array([s.deform_radius for s in states])
@@ -209,7 +209,7 @@ def layout(cut: Cut, flat: FlatPiece, states, *, region: str, resolution, spacin
         h, n = box_grid_size(radius, resolution, spacing)
         half = (n - 1) / 2 * h
     else:
-        reach = _reach(cut.piece, cut.points[: cut.n_real], flat.uv, states, cut.shapes)
+        reach = _reach(cut.points[: cut.n_real], flat.uv, states, cut.shapes)
         # the part inside reaches the region's edge (its cut points), not only its vertices
         inside_uv = flat.uv[cut.piece.inside] if cut.split is None else flat.lift_uv[np.unique(flat.lift_faces)]
         farthest = float(np.linalg.norm(inside_uv, axis=1).max()) if inside_uv.size else 0.0

@@ -113,19 +113,6 @@ class FrameStats(_ItemAccess):
     warnings: list[str] = field(default_factory=list)
     render: str | None = None
 
-    def as_dict(self, *, arrays: bool = False) -> dict[str, Any]:
-        """The plain values (for JSON): counts, skipped, time, unmoved, warnings, render; with
-        ``arrays`` also the grids and their displacements."""
-        keys = ("solves", "factorizations", "substeps", "skipped", "unmoved")
-        out = {k: getattr(self, k) for k in keys}
-        out["warnings"] = [str(w) for w in self.warnings]
-        out["time"] = dict(self.time)
-        if self.render is not None:
-            out["render"] = self.render
-        if arrays:
-            out["grids"], out["grid_displacement"] = self.grids, self.grid_displacement
-        return out
-
 
 @dataclass
 class RunSummary(_ItemAccess):
