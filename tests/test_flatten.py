@@ -378,3 +378,44 @@ def test_method_names_and_order_come_from_the_registry(monkeypatch):
     monkeypatch.setattr(lscm_mod, "conformal_uv", lambda patch, center, spheres: None)
     f = flatten(v, faces, center=v.mean(axis=0))
     assert f.method == flatten_order("conformal")[1].name == "boundary-first" and not f.flipped.any()
+
+
+def _strip(n=40):
+    """A strip of 2 x n triangles: (n + 1) x 2 vertices, flat in 3D along x."""
+    x = np.arange(n + 1, dtype=float)
+    v = np.vstack([np.column_stack([x, np.zeros_like(x), np.zeros_like(x)]),
+                   np.column_stack([x, np.ones_like(x), np.zeros_like(x)])])
+    i = np.arange(n)
+    a, b, c, d = i, i + 1, n + 1 + i + 1, n + 1 + i
+    return v, np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
+
+
+def _coiled(v, n, turns=1.3):
+    """uv of the strip wound round a circle more than once: every face the right way up, yet the
+    strip's ends lie over each other."""
+    t = v[:, 0] / n * 2 * np.pi * turns
+    r = 5.0 + v[:, 1] * 0.8
+    return np.column_stack([r * np.cos(t), r * np.sin(t)])
+
+
+def test_a_map_whose_border_crosses_itself_is_not_one_to_one():
+    v, f = _strip()
+    coiled = _coiled(v, 40)
+    flips = flipped_faces(coiled, f)
+    assert flips.all() or not flips.any()  # every face one way up: locally one-to-one
+    assert geometry_mod.border_crossings(coiled, f) > 0
+    assert geometry_mod.border_crossings(v[:, :2], f) == 0
+    assert geometry_mod.border_crossings(_coiled(v, 40, turns=0.8), f) == 0
+
+
+def test_an_overlapping_map_is_refused_like_a_fold(monkeypatch):
+    v, f = _strip()
+    monkeypatch.setattr(lscm_mod, "conformal_uv", lambda patch, center, spheres: _coiled(patch.points, 40))
+    out = flatten(v, f, center=v.mean(axis=0))
+    assert out.method == flatten_order("conformal")[1].name and geometry_mod.border_crossings(out.uv, f) == 0
+    for name in ("boundary_first_uv", "planar_uv"):
+        mod = boundary_first_mod if name.startswith("boundary") else planar_mod
+        monkeypatch.setattr(mod, name, lambda patch, center, spheres: _coiled(patch.points, 40))
+    monkeypatch.setattr(mean_value_mod, "mean_value_uv", lambda patch, center, spheres: _coiled(patch.points, 40))
+    with pytest.raises(ProxygridError, match="conformal map overlaps itself"):
+        flatten(v, f, center=v.mean(axis=0))

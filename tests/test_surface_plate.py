@@ -88,3 +88,28 @@ def test_the_planar_map_converges_to_the_same_dent(sphere):
           f"nodes, {abs(fine['peak'] - 1):.4f} at 129")
     assert abs(near["peak"] - 1) < 0.015 and near["field"] < 0.015
     assert 1.6 < abs(coarse["peak"] - 1) / abs(fine["peak"] - 1) < 2.6 and abs(fine["peak"] - 1) < 0.035
+
+
+def test_the_curved_dent_does_not_depend_on_the_mesh_units():
+    import math
+    import warnings
+
+    import trimesh
+
+    s = trimesh.creation.icosphere(subdivisions=4)
+    v0, f = np.asarray(s.vertices), np.asarray(s.faces)
+    pole = int(np.argmax(v0[:, 2]))
+    a = math.radians(60)
+    dents = []
+    for scale in (1e-3, 1.0, 1e3):
+        v = v0 * scale
+        # pressure scaled so that the dent (q R^4 / D) scales like the mesh: a physical dent at every size
+        force = pg.Force(v[pole], -v0[pole], scale**-3, scale * 2 * math.sin(a / 4), scale * 2 * math.sin(a / 2))
+        report = pg.DeformReport()
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", pg.ProxygridWarning)
+            d = pg.deform((v, f), [force], resolution=33, report=report) - v
+        assert report.grids[0].metric is not None
+        dents.append(-(d[pole] @ v0[pole]) / scale)
+    print("60 deg cap dent / scale at 1e-3, 1, 1e3:", dents)
+    assert max(dents) - min(dents) <= 1e-4 * max(dents)
