@@ -218,14 +218,11 @@ class Selection:
     ----------
     shapes : list of Shape
         The group's deformation regions (spheres, or capsules along segments).
-    gather : list of Shape
-        The shapes the patch was gathered from (the box region's circumballs are wider).
     pieces : list of Piece
         The patch's connected pieces.
     """
 
     shapes: list[Shape]
-    gather: list[Shape]
     pieces: list[Piece]
 
 
@@ -233,4 +230,5 @@ def select(prep: PreparedMesh, states: Sequence[Any], region: str) -> Selection:
     """Stage 1: the pieces of the surface inside a group's deformation regions."""
     shapes = [shape_of(s) for s in states]
     gather = [shape_of(s, REGIONS[region].ball_scale) for s in states]
-    return Selection(shapes, gather, select_pieces(prep, vertices_in_shapes(prep, gather)))
+    # the patch is gathered from the region's shapes (the box region's circumballs are wider)
+    return Selection(shapes, select_pieces(prep, vertices_in_shapes(prep, gather)))
