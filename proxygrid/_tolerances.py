@@ -17,6 +17,26 @@ solve alone (left unmoved and said), where the grid is fine enough that the forc
 hold that many (pi R^2 / h^2 >= MIN_ACTIVE_NODES); on a coarser grid every piece is as coarse, and is
 solved."""
 
+# --------------------------------------------------------------------------- followers (step 1)
+SITS_ON = 0.25
+"""A piece that is not solved alone follows the solved surface when its nearest vertex inside the
+region lies within SITS_ON times the deformation radius (plus SITS_ON_EDGES of its median edge
+length) of it; farther, it stays still and is said."""
+SITS_ON_EDGES = 2.0
+"""See SITS_ON: the part of the reach counted in the piece's own edge lengths, so a coarse piece
+whose vertices sit a few edges from the surface it belongs to still follows."""
+LAYER_GAP = 0.03
+"""A piece is a layer on a larger solved one (a strap on a body, one of two overlapping sheets) when
+at least LAYER_SHARE of its vertices inside the region lie within LAYER_GAP times the deformation
+radius of it: it follows rather than denting on its own."""
+LAYER_SHARE = 0.5
+"""See LAYER_GAP."""
+FOLD_PARTS_MAX = 8
+"""A patch that folds under every map is split where its faces turn over when that gives 2 to this
+many parts (solved or followed each); more parts is not a fold but a crumpled patch, left to follow."""
+FADE_BAND = 0.2
+"""A follower's motion fades smoothly to zero over the outer FADE_BAND of the region's radius."""
+
 # --------------------------------------------------------------------------- select (step 1)
 BOX_BALL_MARGIN = 1.05
 """The box region's patch is gathered from the ball around its square, this much wider."""
@@ -50,6 +70,9 @@ counts as this close."""
 OUTER_TIE = 1e-3
 """Mean-value embedding: loops whose mean distance from the center is within this relative margin
 of the farthest tie for the outer one (the region's edge); the longest of them is taken."""
+CLOSEST_CANDIDATES = 8
+"""Closest point on a surface of many points at once: the triangles whose centroids are nearest,
+this many, are examined (with those around the nearest vertex)."""
 CLOSEST_MARGIN = 1e-9
 """Closest point on a patch: faces within this relative margin of the nearest vertex's distance
 are examined."""

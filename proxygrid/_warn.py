@@ -104,6 +104,15 @@ def left_still(who: str, vertices: np.ndarray, piece: Any, what: str, why: str) 
     return Note(f"{who}: {what} {count}{at} {why}", f"{who}: {what} {count} {why}")
 
 
+def followed(who: str, vertices: np.ndarray, piece: Any, what: str, why: str, onto: Any, gap: float) -> Note:
+    """A piece made to follow the solved piece ``onto``, its nearest vertex ``gap`` radii from it."""
+    count, at = _piece_words(vertices, piece)
+    host, host_at = _piece_words(vertices, onto)
+    tail = "made to follow the surface it sits on"
+    return Note(f"{who}: {what} {count}{at} {why}: {tail} (the piece {host}{host_at}, {gap:.2g} R away)",
+                f"{who}: {what} {count} {why}: {tail}")
+
+
 def radii(label: int, state: Any) -> Note | None:
     """A force whose force radius exceeds its deformation radius, or None."""
     if state.force_radius <= state.deform_radius:

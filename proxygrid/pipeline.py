@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field, replace
-from typing import Any, Sequence
+from typing import Any, NamedTuple, Sequence
 
 import numpy as np
 
@@ -22,14 +22,15 @@ from solver import Coefficients
 
 from . import writeback
 from ._errors import ProxygridError, SceneError
-from ._tolerances import MIN_ACTIVE_NODES
-from ._warn import left_still, missed, note, peak, radii, subject
-from .flatten.piece import flatten_piece
+from ._tolerances import LAYER_GAP, MIN_ACTIVE_NODES
+from ._warn import followed, left_still, missed, note, peak, radii, subject
+from .flatten.piece import anchor_of, flatten_piece
+from .follow import Follow, Surface, attach, followers, layered, sits_on
 from ._validate import choice, direction_vector, first_unfit_force, resolution_or_spacing
 from .cut import cut_piece
 from .grid import ProxyGrid, build_grid
 from .registry import DEFAULT_PROJECTION, DEFAULT_REGION, REGIONS, projection_names
-from .select import PreparedMesh, group_forces, select
+from .select import Piece, PreparedMesh, group_forces, select, split_at_folds
 from .solve import needs_solve, solve_static
 from .stats import DeformReport
 from .topology import border_edges
@@ -78,6 +79,64 @@ def _add(timings: dict[str, float] | None, stage: str, since: float) -> float:
     return now
 
 
+@dataclass(eq=False)
+class Region:
+    """A group's region made ready: the grids of its pieces solved alone, and the map of the pieces
+    that follow them (`proxygrid.follow`; None when every piece is solved or stays still)."""
+
+    grids: list[ProxyGrid]
+    follow: Follow | None = None
+
+
+class _Aside(NamedTuple):
+    """A piece not solved alone: what it is and why (words for the warning)."""
+
+    piece: Piece
+    what: str
+    why: str
+
+
+def build_region(
+    prep: PreparedMesh,
+    states: Sequence[Any],
+    options: GridOptions,
+    report: DeformReport,
+    timings: dict[str, float] | None = None,
+    labels: Sequence[int | None] | None = None,
+) -> Region:
+    """Stages 1 to 4 for one group of forces: every proxy grid its region needs, one per piece
+    solved alone, and the followers of the others.
+
+    ``labels`` are the forces' indices in the user's forces list (None: a wake sphere), default
+    0, 1, ...; the warnings name them. A region that catches no vertex, a piece made to follow and a
+    piece left unmoved are noted in ``report.warnings`` (and in ``report.followed`` or
+    ``report.skipped``). With ``timings``, seconds are added under "region", "projection" (cut and
+    flatten) and "grid".
+    """
+    labels = list(range(len(states))) if labels is None else list(labels)
+    t = time.perf_counter()
+    selection = select(prep, states, options.region)
+    t = _add(timings, "region", t)
+    if not selection.pieces:
+        for label, state in zip(labels, states, strict=True):
+            if label is not None:
+                note(report.warnings, missed(label, state))
+    radius = max(s.deform_radius for s in states)
+    grids: list[ProxyGrid] = []
+    aside: list[_Aside] = []
+    queue = [(piece, True) for piece in selection.pieces]
+    while queue:
+        piece, may_split = queue.pop(0)
+        out = _solve_alone(prep, piece, selection, states, options, grids, radius, may_split, timings)
+        if isinstance(out, ProxyGrid):
+            grids.append(out)
+        elif isinstance(out, _Aside):
+            aside.append(out)
+        else:
+            queue[:0] = [(part, False) for part in out]
+    return Region(grids, _followers(report, prep, aside, grids, selection.shapes, subject(labels), radius))
+
+
 def build_grids(
     prep: PreparedMesh,
     states: Sequence[Any],
@@ -86,53 +145,52 @@ def build_grids(
     timings: dict[str, float] | None = None,
     labels: Sequence[int | None] | None = None,
 ) -> list[ProxyGrid]:
-    """Stages 1 to 4 for one group of forces: every proxy grid its region needs, one per piece.
+    """The grids of `build_region` (its followers aside)."""
+    return build_region(prep, states, options, report, timings, labels).grids
 
-    ``labels`` are the forces' indices in the user's forces list (None: a wake sphere), default
-    0, 1, ...; the warnings name them. A region that catches no vertex, and a piece left unmoved
-    (`_left_still`), are noted in ``report.warnings`` (and the piece in ``report.skipped``). With
-    ``timings``, seconds are added under "region", "projection" (cut and flatten) and "grid".
-    """
-    labels = list(range(len(states))) if labels is None else list(labels)
-    who = subject(labels)
+
+def _moved(grids: Sequence[ProxyGrid]) -> np.ndarray:
+    return np.concatenate([g.moved for g in grids]) if grids else np.zeros(0, dtype=np.int64)
+
+
+def _solve_alone(prep: PreparedMesh, piece: Piece, selection: Any, states: Sequence[Any], options: GridOptions,
+                 grids: list[ProxyGrid], radius: float, may_split: bool,
+                 timings: dict[str, float] | None) -> ProxyGrid | _Aside | list[Piece]:
+    """One piece through cut, flatten and grid: its grid; or why it is not solved alone; or, for a
+    patch that folds under every map, its parts split where it turns over (`split_at_folds`)."""
+    square = REGIONS[options.region].square
+    if piece.enclosed and not square:
+        return _Aside(piece, *_enclosed_words(piece))
+    if grids and not square and layered(prep.vertices, piece, Surface.of(grids), _moved(grids), radius):
+        return _Aside(piece, "a piece", f"lies on a larger solved piece as a layer (within {LAYER_GAP:g} of the "
+                      "deformation radius)")
     t = time.perf_counter()
-    selection = select(prep, states, options.region)
-    t = _add(timings, "region", t)
-    if not selection.pieces:
-        for label, state in zip(labels, states, strict=True):
-            if label is not None:
-                note(report.warnings, missed(label, state))
-    grids = []
-    for piece in selection.pieces:
-        if piece.enclosed and not REGIONS[options.region].square:
-            _left_still(report, prep, piece, who, *_enclosed_words(piece))
-            continue
-        try:
-            cut = cut_piece(prep, piece, selection.shapes, projection=options.projection, region=options.region)
-            flat = flatten_piece(cut, states, projection=options.projection, region=options.region,
-                                 u_axis=options.u_axis)
-            t = _add(timings, "projection", t)
-            proxy = build_grid(cut, flat, states, region=options.region, resolution=options.resolution,
-                               spacing=options.spacing)
-            t = _add(timings, "grid", t)
-        except ProxygridError as err:
-            _left_still(report, prep, piece, who, "a piece", f"was not deformed: {err}: left unmoved")
-            t = time.perf_counter()
-            continue
-        active = int(proxy.active.sum())
-        if not REGIONS[options.region].square and _too_small(active, proxy.h, states):
-            _left_still(report, prep, piece, who, "a piece", f"is too small to solve alone: {active} active "
-                        f"grid nodes, fewer than the {MIN_ACTIVE_NODES} of the 13-point stencil: left unmoved")
-            continue
-        grids.append(proxy)
-    return grids
+    try:
+        cut = cut_piece(prep, piece, selection.shapes, projection=options.projection, region=options.region)
+        flat = flatten_piece(cut, states, projection=options.projection, region=options.region,
+                             u_axis=options.u_axis)
+        t = _add(timings, "projection", t)
+        proxy = build_grid(cut, flat, states, region=options.region, resolution=options.resolution,
+                           spacing=options.spacing)
+        _add(timings, "grid", t)
+    except ProxygridError as err:
+        _add(timings, "projection", t)
+        parts = split_at_folds(prep, piece, anchor_of(states, selection.shapes)) if may_split else []
+        if "folds" in str(err) and parts:
+            return parts
+        return _Aside(piece, "a piece", f"cannot be solved alone ({err})")
+    active = int(proxy.active.sum())
+    if not square and _too_small(active, proxy.h, states):
+        return _Aside(piece, "a piece", f"is too small to solve alone: {active} active grid nodes, fewer than "
+                      f"the {MIN_ACTIVE_NODES} of the 13-point stencil")
+    return proxy
 
 
 def _enclosed_words(piece: Any) -> tuple[str, str]:
     """What a piece wholly inside the region is: closed (no border edge), or an open sheet."""
     if len(border_edges(piece.faces, piece.vertices.size)) == 0:
-        return "a closed piece", "lies wholly inside the sphere: left unmoved"
-    return "an open sheet", "lies wholly inside the sphere: left unmoved (no part of it outside holds it)"
+        return "a closed piece", "lies wholly inside the sphere"
+    return "an open sheet", "lies wholly inside the sphere with no part outside to hold it"
 
 
 def _too_small(active: int, h: float, states: Sequence[Any]) -> bool:
@@ -141,10 +199,30 @@ def _too_small(active: int, h: float, states: Sequence[Any]) -> bool:
     return active < MIN_ACTIVE_NODES <= math.pi * radius**2 / h**2
 
 
+def _followers(report: DeformReport, prep: PreparedMesh, aside: Sequence[_Aside], grids: Sequence[ProxyGrid],
+               shapes: Sequence[Any], who: str, radius: float) -> Follow | None:
+    """The pieces not solved alone: each follows the solved surface it sits on (`proxygrid.follow`),
+    or, with none near, stays still; either way it is said in ``report``."""
+    surface, moved = Surface.of(grids), _moved(grids)
+    parts = []
+    for a in aside:
+        if grids and followers(a.piece, moved).size == 0:
+            continue  # every vertex of it inside is a vertex of a solved piece, and moves with it
+        att = attach(prep.vertices, a.piece, surface, moved, shapes, radius)
+        if att.follow is None:
+            near = "" if not grids else f" (no solved piece within {sits_on(prep.vertices, a.piece, radius):.3g})"
+            _left_still(report, prep, a.piece, who, a.what, f"{a.why}: left unmoved{near}")
+            continue
+        parts.append(att.follow)
+        message = followed(who, prep.vertices, a.piece, a.what, a.why, grids[att.onto].piece, att.gap / radius)
+        report.followed.append(str(message))
+        note(report.warnings, message)
+    return Follow.joined(parts)
+
+
 def _left_still(report: DeformReport, prep: PreparedMesh, piece: Any, who: str, what: str, why: str) -> None:
-    """The one place a piece that cannot be solved alone is given up: it stays still, and is said in
-    ``report`` (skipped, unmoved, warnings). Hook: the change that makes such pieces follow the
-    surface they sit on (DESIGN.md step 1; issue 15) decides here instead, and notes "made to follow"."""
+    """A piece that cannot be solved alone and has no solved surface near to follow: it stays
+    still, and is said in ``report`` (skipped, unmoved, warnings)."""
     message = left_still(who, prep.vertices, piece, what, why)
     report.skipped.append(str(message))
     report.unmoved.append(piece.vertices[piece.inside])
@@ -191,7 +269,8 @@ def static_path(
     for group in group_forces(states):
         group_states = [states[i] for i in group]
         group_labels = [labels[i] for i in group]
-        for proxy in build_grids(prep, group_states, options, report, report.timings, group_labels):
+        region = build_region(prep, group_states, options, report, report.timings, group_labels)
+        for proxy in region.grids:
             report.grids.append(proxy)
             result.grids.append(proxy)
             load = proxy.load(group_states)
@@ -207,4 +286,6 @@ def static_path(
             result.solves += 1
             radius = max(s.deform_radius for s in group_states)
             note(report.warnings, peak(subject(group_labels), prep.vertices, proxy, q, radius))
+        if region.follow is not None:
+            region.follow.apply(result.displacement)
     return result

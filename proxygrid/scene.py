@@ -37,7 +37,8 @@ from .frames import Frame, FrameArrays
 from .grid import ProxyGrid
 from .mesh import Mesh, load_mesh
 from .model import Force, ForceState, Material
-from .pipeline import GridOptions, build_grids, check_forces_fit, static_path
+from .follow import Follow
+from .pipeline import GridOptions, build_region, check_forces_fit, static_path
 from .plastic import plastic_flow
 from .registry import DEFAULT_PROJECTION, DEFAULT_REGION, REGIONS
 from .select import group_forces, prepared
@@ -70,6 +71,8 @@ class _Group:
     unmoved: list[str] = field(default_factory=list)  # pieces of the region left unmoved, and why
     warnings: list[str] = field(default_factory=list)  # what building its grids had to say
     labels: list[int | None] = field(default_factory=list)  # the spheres' indices in Scene.forces
+    follow: Follow | None = None  # the pieces not solved alone that follow the grids' (`proxygrid.follow`)
+    followed: list[str] = field(default_factory=list)  # those pieces, and why
 
 
 @dataclass(eq=False)
@@ -222,7 +225,7 @@ class Scene:
         stats = FrameStats(
             solves=result.solves, factorizations=result.solves, skipped=None if result.solves else SKIP_REST,
             time=report.timings, grids=result.grids, grid_displacement=result.grid_displacement,
-            unmoved=list(report.skipped), warnings=list(report.warnings),
+            unmoved=list(report.skipped), followed=list(report.followed), warnings=list(report.warnings),
         )
         emit(stats.warnings, self._warned)
         d = self.mesh.unweld(result.displacement)
@@ -281,9 +284,10 @@ class Scene:
         carried onto them through the mesh."""
         group = _Group(key, spheres, labels=labels)
         report = DeformReport()
-        proxies = build_grids(self._prep, spheres, self._options_for(spheres), report, work.timings, labels)
+        region = build_region(self._prep, spheres, self._options_for(spheres), report, work.timings, labels)
         group.unmoved, group.warnings = list(report.skipped), list(report.warnings)
-        for proxy in proxies:
+        group.follow, group.followed = region.follow, list(report.followed)
+        for proxy in region.grids:
             t0 = time.perf_counter()
             stepper = make_stepper(proxy, mat.coefficients, mat.slopes, self.substep, self.scheme)
             t1 = work.lap("factorization", t0)
@@ -335,6 +339,7 @@ class Scene:
         for group in groups.values():
             for patch in group.patches:
                 self._step_patch(patch, group, mat, work)
+            self._follow(group, work)
         self._groups, self._spheres = groups, spheres
         return self._finish(k, groups, work)
 
@@ -375,6 +380,19 @@ class Scene:
             radius = max(s.deform_radius for s in group.spheres)
             note(work.notes, peak(subject(group.labels), self._prep.vertices, proxy, q_now, radius))
         work.lap("transfer", t3)
+
+    def _follow(self, group: _Group, work: _Work) -> None:
+        """The group's followers take the motion of the surface they sit on: displacement, velocity
+        and (when it flowed) the plastic part."""
+        f = group.follow
+        if f is None or all(p.stepper.at_rest for p in group.patches):
+            return
+        f.apply(self._disp)
+        f.apply(self._vel)
+        work.touched.append(f.ids)
+        if work.plastic_changed and self._plastic is not None:
+            f.apply(self._plastic)
+            self._plastic_ids = np.union1d(self._plastic_ids, f.ids)
 
     def _substeps(self, patch: _Patch, load: np.ndarray, signature: tuple, mat, work: _Work) -> None:
         """The frame's substeps on one grid; then back exactly at rest, or settled on its static
@@ -437,6 +455,7 @@ class Scene:
             grids=[p.proxy for g in groups.values() for p in g.patches],
             grid_displacement=work.grid_disp,
             unmoved=[why for g in groups.values() for why in g.unmoved],
+            followed=[why for g in groups.values() for why in g.followed],
             warnings=list(dict.fromkeys([w for g in groups.values() for w in g.warnings] + work.notes)),
         )
         return Frame(k, stats=stats, arrays=self._arrays)

@@ -20,7 +20,8 @@ from scipy.spatial import cKDTree
 
 from .registry import FORCE_KINDS, REGIONS
 from .shapes import Shape, inside_any, overlap, sample_spheres
-from .topology import face_adjacency
+from ._tolerances import FOLD_PARTS_MAX
+from .topology import face_adjacency, face_normals
 
 
 @dataclass(eq=False)
@@ -232,3 +233,26 @@ def select(prep: PreparedMesh, states: Sequence[Any], region: str) -> Selection:
     gather = [shape_of(s, REGIONS[region].ball_scale) for s in states]
     # the patch is gathered from the region's shapes (the box region's circumballs are wider)
     return Selection(shapes, select_pieces(prep, vertices_in_shapes(prep, gather)))
+
+
+def split_at_folds(prep: PreparedMesh, piece: Piece, anchor: np.ndarray) -> list[Piece]:
+    """A piece whose patch folds under every map, split where its faces turn over: the faces facing
+    the way of the face nearest ``anchor`` and those facing away, each side's connected parts a
+    piece (larger first, as `select_pieces` claims them). Empty when the piece does not split in
+    two to FOLD_PARTS_MAX parts (its fold is not a turn-over)."""
+    points = prep.vertices[piece.vertices]
+    normals = face_normals(points, piece.faces)
+    centroids = points[piece.faces].mean(axis=1)
+    ref = normals[int(np.argmin(np.linalg.norm(centroids - anchor, axis=1)))]
+    side = normals @ ref >= 0
+    m = len(piece.faces)
+    nbr = face_adjacency(piece.faces).nbr
+    own, k = np.nonzero(nbr >= 0)
+    other = nbr[own, k]
+    same = side[own] == side[other]
+    graph = sp.coo_matrix((np.ones(int(same.sum())), (own[same], other[same])), shape=(m, m))
+    count, labels = connected_components(graph, directed=False)
+    if not 2 <= count <= FOLD_PARTS_MAX:
+        return []
+    parts = [piece.vertices[piece.faces[labels == c]] for c in range(count)]
+    return _claim(prep, parts, np.bincount(labels, minlength=count), piece.vertices[piece.inside])

@@ -58,18 +58,23 @@ class DeformReport:
     skipped : list of str
         Pieces of a region that were not deformed, each with why.
     unmoved : list of (k,) int
-        Welded indices of vertices inside a region that were left unmoved (closed or failed pieces).
+        Welded indices of vertices inside a region that were left unmoved (pieces not solved alone
+        with no solved surface near to follow).
+    followed : list of str
+        Pieces of a region not solved alone that were made to follow the solved surface they sit
+        on (`proxygrid.follow`), each with why.
     timings : dict
         Seconds by stage: region, projection, grid, solve, transfer.
     warnings : list of str
         What the user must be told (each also issued as a `proxygrid.ProxygridWarning`): a region
-        that catches no vertex, a piece left unmoved, a force radius beyond the deformation radius,
+        that catches no vertex, a piece made to follow or left unmoved, a force radius beyond the deformation radius,
         a peak displacement beyond it. Each names the force and the piece.
     """
 
     grids: list = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)
     unmoved: list[np.ndarray] = field(default_factory=list)
+    followed: list[str] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
 
@@ -94,7 +99,9 @@ class FrameStats(_ItemAccess):
     grid_displacement : list of (M, N, 3) float
         Each grid's node displacement as solved.
     unmoved : list of str
-        Pieces of a region left unmoved (such as a closed piece wholly inside a sphere), each with why.
+        Pieces of a region left unmoved (not solved alone, with nothing near to follow), each with why.
+    followed : list of str
+        Pieces made to follow the solved surface they sit on (such as an eye in the skin), each with why.
     warnings : list of str
         What the user must be told about this frame (as `DeformReport.warnings`); a scene issues
         each condition as a `proxygrid.ProxygridWarning` once, but every frame it holds in lists it.
@@ -110,6 +117,7 @@ class FrameStats(_ItemAccess):
     grids: list = field(default_factory=list)
     grid_displacement: list = field(default_factory=list)
     unmoved: list[str] = field(default_factory=list)
+    followed: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     render: str | None = None
 

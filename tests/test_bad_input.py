@@ -195,18 +195,19 @@ def awkward_meshes():
     mid = 40  # the center vertex
     around = f[np.any(f == mid, axis=1)]
     fin_v = np.vstack([v, [[0.0, 0.0, 0.5]]])
-    closed = "lies wholly inside the sphere: left unmoved"
+    alone = "lies wholly inside the sphere with no part outside to hold it: left unmoved"
     # name: (vertices, faces, what the report says (None: nothing), whether the sheet still moves)
     return {
         # (mid, mid, 41) is degenerate; (30, 40, 50) is collinear and lies on two diagonals of the
-        # sheet, making them non-manifold: a closed sliver, reported
-        "degenerate faces": (v, np.vstack([f, [[mid, mid, 41]], [[30, 40, 50]]]), closed, True),
+        # sheet, making them non-manifold: closed slivers whose every vertex is one of the solved
+        # sheet's, so they move with it and there is nothing to say
+        "degenerate faces": (v, np.vstack([f, [[mid, mid, 41]], [[30, 40, 50]]]), None, True),
         # repeats of a face count once (the mesh's welded faces); a face and its reverse are both kept,
-        # which makes their edges non-manifold: the reversed copies are closed slivers, reported
+        # which makes their edges non-manifold: the reversed copies are slivers of the sheet's vertices
         "duplicate faces": (v, np.vstack([f, around, np.roll(around, 1, axis=1)]), None, True),
-        "reversed duplicate faces": (v, np.vstack([f, around[:, ::-1]]), closed, True),
-        "non-manifold edge (a fin)": (fin_v, np.vstack([f, [[around[0, 0], around[0, 1], 81]]]), closed, True),
-        "one triangle": (np.array([[0.0, 0, 0], [0.2, 0, 0], [0, 0.2, 0]]), np.array([[0, 1, 2]]), closed, False),
+        "reversed duplicate faces": (v, np.vstack([f, around[:, ::-1]]), None, True),
+        "non-manifold edge (a fin)": (fin_v, np.vstack([f, [[around[0, 0], around[0, 1], 81]]]), None, True),
+        "one triangle": (np.array([[0.0, 0, 0], [0.2, 0, 0], [0, 0.2, 0]]), np.array([[0, 1, 2]]), alone, False),
         # the region's only face is a segment (the mesh goes on far away)
         "zero area region": (np.array([[0.0, 0, 0], [0.5, 0, 0], [1.0, 0, 0], [5, 5, 5], [5, 6, 5], [6, 5, 5]]),
                              np.array([[0, 1, 2], [3, 4, 5]]), "expected a patch of positive area", False),

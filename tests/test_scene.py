@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+import proxygrid as pg
 from proxygrid import Force, Material, Scene, SceneError, deform
 from proxygrid.scene import SKIP_REST, SKIP_SETTLED, SKIP_START
 
@@ -165,15 +166,20 @@ def test_readme_scene_example(tmp_path):
     assert len(list(tmp_path.glob("sheet.*.obj"))) == 48
 
 
-def test_a_closed_piece_inside_the_sphere_is_reported_unmoved():
+def test_a_closed_piece_inside_the_sphere_follows_the_surface():
     import trimesh
 
     v, f = MESH
     blob = trimesh.creation.icosphere(subdivisions=2, radius=0.05)
-    both = (np.vstack([v, blob.vertices + [0.0, 0.0, 0.1]]), np.vstack([f, blob.faces + len(v)]))
+    both = (np.vstack([v, blob.vertices + [0.0, 0.0, 0.06]]), np.vstack([f, blob.faces + len(v)]))
     scene = Scene(both, Material(damping=5.0), [held(radius=0.4)], resolution=17)
-    fr = scene.frame(2)
-    assert len(fr.stats["unmoved"]) == 1 and "closed piece" in fr.stats["unmoved"][0]
-    assert np.abs(fr.displacement[len(v):]).max() == 0
-    assert np.abs(fr.displacement[: len(v)]).max() > 0
-    assert scene.static(2).stats["unmoved"] == fr.stats["unmoved"]
+    with pytest.warns(pg.ProxygridWarning, match="a closed piece of 162 vertices .* made to follow"):
+        fr = scene.frame(2)
+    assert len(fr.stats["followed"]) == 1 and fr.stats["unmoved"] == []
+    d = fr.displacement
+    lowest = len(v) + int(np.argmin(both[0][len(v):, 2]))
+    assert abs(d[lowest, 2] - d[: len(v), 2].min()) <= 0.05 * np.abs(d).max()
+    assert np.abs(d[len(v):]).max() > 0.5 * np.abs(d[: len(v)]).max()
+    assert scene.static(2).stats["followed"] == fr.stats["followed"]
+
+

@@ -19,20 +19,20 @@ def poke(magnitude=1.0, center=(0.0, 0.0, 0.0), force_radius=0.15, deform_radius
     return pg.Force(list(center), [0, 0, -1], magnitude, force_radius, deform_radius)
 
 
-def with_blob():
+def with_blob(height=0.1, radius=0.05):
     """The sheet with a closed icosphere blob hovering inside the sphere."""
     import trimesh
 
     v, f = sheet()
-    blob = trimesh.creation.icosphere(subdivisions=1, radius=0.05)
-    return np.vstack([v, blob.vertices + [0.0, 0.0, 0.1]]), np.vstack([f, blob.faces + len(v)])
+    blob = trimesh.creation.icosphere(subdivisions=1, radius=radius)
+    return np.vstack([v, blob.vertices + [0.0, 0.0, height]]), np.vstack([f, blob.faces + len(v)])
 
 
-def with_flake():
+def with_flake(height=0.2):
     """The sheet with a small open sheet (5 x 5 vertices) hovering wholly inside the sphere."""
     v, f = sheet()
     fv, ff = sheet(5, 0.05)
-    return np.vstack([v, fv + [0.0, 0.0, 0.1]]), np.vstack([f, ff + len(v)])
+    return np.vstack([v, fv + [0.0, 0.0, height]]), np.vstack([f, ff + len(v)])
 
 
 def test_the_warning_is_a_user_warning_and_exported():
@@ -48,20 +48,40 @@ def test_a_region_that_catches_no_vertex():
     assert caught[0].filename == __file__  # points at the user's call
 
 
-def test_a_closed_piece_inside_the_sphere():
+def test_a_closed_piece_inside_the_sphere_follows_the_surface_it_sits_on():
     report = pg.DeformReport()
-    with pytest.warns(pg.ProxygridWarning, match=r"forces\[0\]: a closed piece of 42 vertices around \(0, 0, 0.1\) "
-                      "lies wholly inside the sphere: left unmoved"):
-        pg.deform(with_blob(), [poke()], report=report)
-    assert report.warnings == report.skipped and len(report.skipped) == 1
+    mesh = with_blob()
+    with pytest.warns(pg.ProxygridWarning, match=r"^forces\[0\]: a closed piece of 42 vertices around \(0, 0, 0.1\) "
+                      r"lies wholly inside the sphere: made to follow the surface it sits on \(the piece of \d+ "
+                      r"vertices around \(0, 0, 0\), 0.17 R away\)$"):
+        out = pg.deform(mesh, [poke()], report=report)
+    assert report.warnings == report.followed and report.skipped == [] and report.unmoved == []
+    d = out - mesh[0]
+    n = len(sheet()[0])
+    # the blob rides with the sheet under it: its lowest vertex moves as the sheet's center
+    lowest = n + int(np.argmin(mesh[0][n:, 2]))
+    assert abs(d[lowest, 2] - d[:n, 2].min()) <= 0.02 * np.abs(d).max()
+
+
+def test_a_piece_with_no_solved_surface_near_stays_still_and_is_said():
+    report = pg.DeformReport()
+    mesh = with_blob(height=0.25, radius=0.02)
+    with pytest.warns(pg.ProxygridWarning, match=r"forces\[0\]: a closed piece of 42 vertices around \(0, 0, 0.25\) "
+                      r"lies wholly inside the sphere: left unmoved \(no solved piece within 0.0\d+\)$"):
+        out = pg.deform(mesh, [poke()], report=report)
+    n = len(sheet()[0])
+    assert np.array_equal(out[n:], mesh[0][n:]) and np.abs(out[:n] - mesh[0][:n]).max() > 0
+    assert report.warnings == report.skipped and report.followed == [] and len(report.unmoved) == 1
 
 
 def test_an_open_sheet_inside_the_sphere_is_not_called_closed():
     report = pg.DeformReport()
-    with pytest.warns(pg.ProxygridWarning, match=r"forces\[0\]: an open sheet of 25 vertices around \(0, 0, 0.1\) "
-                      "lies wholly inside the sphere: left unmoved"):
+    with pytest.warns(pg.ProxygridWarning, match=r"forces\[0\]: an open sheet of 25 vertices around \(0, 0, 0.2\) "
+                      "lies wholly inside the sphere with no part outside to hold it: left unmoved"):
         pg.deform(with_flake(), [poke()], report=report)
     assert not any("closed" in w for w in report.warnings)
+    with pytest.warns(pg.ProxygridWarning, match="an open sheet of 25 vertices .* made to follow"):
+        pg.deform(with_flake(0.02), [poke()])
 
 
 def test_a_single_triangle_too_small_for_the_stencil():

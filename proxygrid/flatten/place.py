@@ -9,7 +9,8 @@ import numpy as np
 
 from .._errors import ProxygridError
 from .._tolerances import AXIS_TOL, CLOSEST_MARGIN
-from .geometry import PatchGeometry, cross_rows
+from ..closest import closest_pairs
+from .geometry import PatchGeometry
 
 
 class Placement(NamedTuple):
@@ -126,45 +127,9 @@ def closest_point(p: np.ndarray, patch: PatchGeometry) -> tuple[int, np.ndarray]
 
 def _closest_on(p: np.ndarray, tri: np.ndarray, degenerate: np.ndarray) -> tuple[int, np.ndarray]:
     """Closest point to p on the triangles tri (s, 3, 3): the nearest one, barycentric coords."""
-    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
-    # Projection onto each face's plane, kept where it falls inside the face.
-    v0, v1, d = b - a, c - a, p - a
-    d00 = np.einsum("ij,ij->i", v0, v0)
-    d01 = np.einsum("ij,ij->i", v0, v1)
-    d11 = np.einsum("ij,ij->i", v1, v1)
-    d20 = np.einsum("ij,ij->i", d, v0)
-    d21 = np.einsum("ij,ij->i", d, v1)
-    den = d00 * d11 - d01 * d01
-    ok = ~degenerate
-    den = np.where(ok, den, 1.0)
-    beta = (d11 * d20 - d01 * d21) / den
-    gamma = (d00 * d21 - d01 * d20) / den
-    inside = ok & (beta >= 0) & (gamma >= 0) & (beta + gamma <= 1)
-    nrm = cross_rows(v0, v1)
-    n2 = np.where(ok, np.einsum("ij,ij->i", nrm, nrm), 1.0)
-    plane = np.where(inside, np.einsum("ij,ij->i", d, nrm) ** 2 / n2, np.inf)
-    # Closest points on the three edges (a, b), (b, c), (c, a).
-    starts, ends = (a, b, c), (b, c, a)
-    ts, dists = [], [plane]
-    for s, e in zip(starts, ends, strict=True):
-        se = e - s
-        ll = np.einsum("ij,ij->i", se, se)
-        t = np.clip(np.einsum("ij,ij->i", p - s, se) / np.where(ll > 0, ll, 1.0), 0.0, 1.0)
-        r = p - (s + t[:, None] * se)
-        ts.append(t)
-        dists.append(np.einsum("ij,ij->i", r, r))
-    dist = np.stack(dists)  # (4, m)
-    which = np.argmin(dist, axis=0)
-    face = int(np.argmin(dist[which, np.arange(len(which))]))
-    kind = int(which[face])
-    if kind == 0:
-        bary = np.array([1 - beta[face] - gamma[face], beta[face], gamma[face]])
-    else:
-        j = kind - 1
-        t = ts[j][face]
-        bary = np.zeros(3)
-        bary[j], bary[(j + 1) % 3] = 1 - t, t
-    return face, bary
+    d2, bary = closest_pairs(np.broadcast_to(p, (len(tri), 3)), tri, degenerate)
+    face = int(np.argmin(d2))
+    return face, bary[face]
 
 
 def jacobians(patch: PatchGeometry, uv: np.ndarray, sel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

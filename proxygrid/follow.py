@@ -1,0 +1,156 @@
+"""Followers: pieces of a region that are not solved on a grid of their own take the motion of the
+solved surface they sit on (DESIGN.md step 1; issue 15).
+
+A piece is not solved alone when it cannot be (a closed piece or an open sheet wholly inside the
+region, a patch that folds under every map, a piece too small for the stencil), or when it is a
+layer lying on a larger solved piece (a strap on a body, one of two overlapping sheets: `layered`),
+which would otherwise dent on its own and crack away from the surface under it. Each of its vertices
+inside the region then takes the displacement of its closest point on the solved pieces (the
+barycentric mix of that triangle's three vertices), times a fade that goes smoothly to zero over the
+outer FADE_BAND of the region, so nothing moves at or beyond the region's edge.
+
+"Sits on" (`sits_on`): the piece's nearest vertex inside the region lies within SITS_ON of the
+deformation radius plus SITS_ON_EDGES of its own median edge length from a solved piece. Farther
+than that, nothing near carries it: it stays still, and the user is told.
+
+The map is fixed while the region's grids are (`Follow`): a sparse matrix from the solved vertices'
+displacements to the followers', applied to the displacement, the velocity and the plastic flow alike.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, NamedTuple, Sequence
+
+import numpy as np
+import scipy.sparse as sp
+
+from ._tolerances import FADE_BAND, LAYER_GAP, LAYER_SHARE, SITS_ON, SITS_ON_EDGES
+from .closest import Closest, closest_on_surface
+from .shapes import Shape, distance_to_segment
+
+
+@dataclass(frozen=True, eq=False)
+class Follow:
+    """The followers of one region.
+
+    Attributes
+    ----------
+    ids : (n,) int
+        Welded indices of the following vertices.
+    src : (s,) int
+        Welded indices of the solved vertices they follow.
+    weights : (n, s) csr_matrix
+        field[ids] = weights @ field[src] (barycentric weights times the fade).
+    """
+
+    ids: np.ndarray
+    src: np.ndarray
+    weights: sp.csr_matrix
+
+    def apply(self, field: np.ndarray) -> None:
+        """Set the followers' rows of a welded field (displacement, velocity, plastic flow)."""
+        field[self.ids] = self.weights @ field[self.src]
+
+    @classmethod
+    def joined(cls, parts: Sequence[Follow]) -> Follow | None:
+        """One map for several pieces' followers (None for none)."""
+        if not parts:
+            return None
+        if len(parts) == 1:
+            return parts[0]
+        src = np.unique(np.concatenate([p.src for p in parts]))
+        blocks = []
+        for p in parts:
+            w = p.weights.tocoo()
+            blocks.append(sp.csr_matrix((w.data, (w.row, np.searchsorted(src, p.src[w.col]))),
+                                        shape=(p.ids.size, src.size)))
+        return cls(np.concatenate([p.ids for p in parts]), src, sp.vstack(blocks).tocsr())
+
+
+class Surface(NamedTuple):
+    """The solved pieces of a region: their triangles (welded indices) and, for each, its piece."""
+
+    faces: np.ndarray
+    owner: np.ndarray
+
+    @classmethod
+    def of(cls, grids: Sequence[Any]) -> Surface:
+        faces = [g.piece.vertices[g.piece.faces] for g in grids]
+        if not faces:
+            return cls(np.zeros((0, 3), dtype=np.int64), np.zeros(0, dtype=np.int64))
+        owner = np.concatenate([np.full(len(f), k) for k, f in enumerate(faces)])
+        return cls(np.concatenate(faces), owner)
+
+
+def followers(piece: Any, moved: np.ndarray) -> np.ndarray:
+    """The welded vertices of a piece that would follow: those inside, but for any a grid moves."""
+    ids = piece.vertices[piece.inside]
+    return ids[~np.isin(ids, moved)] if moved.size else ids
+
+
+def median_edge(vertices: np.ndarray, piece: Any) -> float:
+    """The median length of a piece's edges (its triangles' sides)."""
+    p = vertices[piece.vertices[piece.faces]]
+    sides = np.linalg.norm(p - np.roll(p, 1, axis=1), axis=2)
+    return float(np.median(sides)) if sides.size else 0.0
+
+
+def sits_on(vertices: np.ndarray, piece: Any, radius: float) -> float:
+    """How near a solved piece a piece's nearest vertex must be for it to follow (module docstring)."""
+    return SITS_ON * radius + SITS_ON_EDGES * median_edge(vertices, piece)
+
+
+def nearest(vertices: np.ndarray, ids: np.ndarray, surface: Surface) -> Closest:
+    """The closest point on the solved surface of each of the vertices ``ids``."""
+    return closest_on_surface(vertices[ids], vertices, surface.faces)
+
+
+def layered(vertices: np.ndarray, piece: Any, surface: Surface, moved: np.ndarray, radius: float) -> bool:
+    """Whether a piece lies on the solved surface as a layer: at least LAYER_SHARE of its vertices
+    inside the region within LAYER_GAP of the deformation radius of it."""
+    ids = followers(piece, moved)
+    if ids.size == 0 or surface.faces.size == 0:
+        return False
+    near = nearest(vertices, ids, surface)
+    return bool(np.mean(np.sqrt(near.d2) <= LAYER_GAP * radius) >= LAYER_SHARE)
+
+
+def fade(points: np.ndarray, shapes: Sequence[Shape]) -> np.ndarray:
+    """1 inside the region but for its outer FADE_BAND (of each shape's radius), going smoothly
+    (a smoothstep) to 0 at its edge: the most of the shapes' values."""
+    out = np.zeros(len(points))
+    for s in shapes:
+        depth = 1.0 - distance_to_segment(points, s.a, s.b) / s.radius
+        t = np.clip(depth / FADE_BAND, 0.0, 1.0)
+        out = np.maximum(out, t * t * (3.0 - 2.0 * t))
+    return out
+
+
+class Attachment(NamedTuple):
+    """How a piece meets the solved surface: its nearest vertex's distance, the solved piece most of
+    its vertices are closest to (an index into the grids), and the map (None: it stays still)."""
+
+    gap: float
+    onto: int
+    follow: Follow | None
+
+
+def attach(vertices: np.ndarray, piece: Any, surface: Surface, moved: np.ndarray, shapes: Sequence[Shape],
+           radius: float) -> Attachment:
+    """The follower map of one piece onto the solved surface, if it sits on it."""
+    ids = followers(piece, moved)
+    if ids.size == 0 or surface.faces.size == 0:
+        return Attachment(np.inf, -1, None)
+    near = nearest(vertices, ids, surface)
+    dist = np.sqrt(near.d2)
+    gap = float(dist.min())
+    onto = int(np.bincount(surface.owner[near.face]).argmax())
+    if gap > sits_on(vertices, piece, radius):
+        return Attachment(gap, onto, None)
+    corners = surface.faces[near.face]  # (n, 3) welded
+    weights = near.bary * fade(vertices[ids], shapes)[:, None]
+    src, cols = np.unique(corners.ravel(), return_inverse=True)
+    rows = np.repeat(np.arange(ids.size), 3)
+    w = sp.csr_matrix((weights.ravel(), (rows, cols.ravel())), shape=(ids.size, src.size))
+    return Attachment(gap, onto, Follow(ids, src, w))
