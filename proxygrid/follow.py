@@ -2,9 +2,10 @@
 solved surface they sit on (DESIGN.md step 1; issue 15).
 
 A piece is not solved alone when it cannot be (a closed piece or an open sheet wholly inside the
-region, a patch that folds under every map, a piece too small for the stencil), or when it is a
-layer lying on a larger solved piece (a strap on a body, one of two overlapping sheets: `layered`),
-which would otherwise dent on its own and crack away from the surface under it. Each of its vertices
+region, a patch that folds under every map, a piece too small for the stencil), or when it lies on
+a larger solved piece (`on_solved`: a layer such as a strap on a body or one of two overlapping
+sheets, or a piece that touches it and lies within reach, such as an eye in its socket), which
+would otherwise dent on its own and crack away from the surface under it. Each of its vertices
 inside the region then takes the displacement of its closest point on the solved pieces (the
 barycentric mix of that triangle's three vertices), times a fade that goes smoothly to zero over the
 outer FADE_BAND of the region, so nothing moves at or beyond the region's edge.
@@ -101,19 +102,35 @@ def sits_on(vertices: np.ndarray, piece: Any, radius: float) -> float:
     return SITS_ON * radius + SITS_ON_EDGES * median_edge(vertices, piece)
 
 
-def nearest(vertices: np.ndarray, ids: np.ndarray, surface: Surface) -> Closest:
-    """The closest point on the solved surface of each of the vertices ``ids``."""
-    return closest_on_surface(vertices[ids], vertices, surface.faces)
+def nearest(vertices: np.ndarray, ids: np.ndarray, surface: Surface) -> tuple[Closest, Surface]:
+    """The closest point on the solved surface of each of the vertices ``ids``, and that surface:
+    its triangles but those with a corner among ``ids`` (a vertex the two pieces share that the
+    follower claimed is not moved by the grid, so it must not be followed)."""
+    keep = ~np.isin(surface.faces, ids).any(axis=1)
+    kept = Surface(surface.faces[keep], surface.owner[keep])
+    return closest_on_surface(vertices[ids], vertices, kept.faces), kept
 
 
-def layered(vertices: np.ndarray, piece: Any, surface: Surface, moved: np.ndarray, radius: float) -> bool:
-    """Whether a piece lies on the solved surface as a layer: at least LAYER_SHARE of its vertices
-    inside the region within LAYER_GAP of the deformation radius of it."""
+def on_solved(vertices: np.ndarray, piece: Any, surface: Surface, moved: np.ndarray, radius: float,
+              hit: bool = False) -> str | None:
+    """Why a piece that could be solved alone follows the solved surface instead, or None:
+
+    - a layer: at least LAYER_SHARE of its vertices inside the region lie within LAYER_GAP of the
+      deformation radius of the solved surface (a strap on a body, one of two overlapping sheets);
+    - riding on it: it touches the solved surface (its nearest vertex within SITS_ON_EDGES of its
+      own median edge length) and every vertex of it inside lies within the `sits_on` reach (an
+      eye in its socket, a button on a coat); not for the piece the force lands on (``hit``), which
+      is solved where it can be, so the vertex under the force moves with its own dent.
+    """
     ids = followers(piece, moved)
     if ids.size == 0 or surface.faces.size == 0:
-        return False
-    near = nearest(vertices, ids, surface)
-    return bool(np.mean(np.sqrt(near.d2) <= LAYER_GAP * radius) >= LAYER_SHARE)
+        return None
+    dist = np.sqrt(nearest(vertices, ids, surface)[0].d2)
+    if np.mean(dist <= LAYER_GAP * radius) >= LAYER_SHARE:
+        return f"lies on a solved piece as a layer (within {LAYER_GAP:g} of the deformation radius)"
+    if not hit and dist.min() <= SITS_ON_EDGES * median_edge(vertices, piece) and dist.max() <= sits_on(vertices, piece, radius):
+        return "touches a solved piece and lies within its reach"
+    return None
 
 
 def fade(points: np.ndarray, shapes: Sequence[Shape]) -> np.ndarray:
@@ -142,7 +159,7 @@ def attach(vertices: np.ndarray, piece: Any, surface: Surface, moved: np.ndarray
     ids = followers(piece, moved)
     if ids.size == 0 or surface.faces.size == 0:
         return Attachment(np.inf, -1, None)
-    near = nearest(vertices, ids, surface)
+    near, surface = nearest(vertices, ids, surface)
     dist = np.sqrt(near.d2)
     gap = float(dist.min())
     onto = int(np.bincount(surface.owner[near.face]).argmax())

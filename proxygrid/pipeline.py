@@ -22,10 +22,10 @@ from solver import Coefficients
 
 from . import writeback
 from ._errors import ProxygridError, SceneError
-from ._tolerances import LAYER_GAP, MIN_ACTIVE_NODES
+from ._tolerances import MIN_ACTIVE_NODES
 from ._warn import followed, left_still, missed, note, peak, radii, subject
 from .flatten.piece import anchor_of, flatten_piece
-from .follow import Follow, Surface, attach, followers, layered, sits_on
+from .follow import Follow, Surface, attach, followers, on_solved, sits_on
 from ._validate import choice, direction_vector, first_unfit_force, resolution_or_spacing
 from .cut import cut_piece
 from .grid import ProxyGrid, build_grid
@@ -33,7 +33,7 @@ from .registry import DEFAULT_PROJECTION, DEFAULT_REGION, REGIONS, projection_na
 from .select import Piece, PreparedMesh, group_forces, select, split_at_folds
 from .solve import needs_solve, solve_static
 from .stats import DeformReport
-from .topology import border_edges
+from .topology import border_edges, face_normals
 
 
 @dataclass(frozen=True, eq=False)
@@ -124,7 +124,7 @@ def build_region(
     radius = max(s.deform_radius for s in states)
     grids: list[ProxyGrid] = []
     aside: list[_Aside] = []
-    queue = [(piece, True) for piece in selection.pieces]
+    queue = [(piece, True) for piece in _by_area(prep, selection.pieces)]
     while queue:
         piece, may_split = queue.pop(0)
         out = _solve_alone(prep, piece, selection, states, options, grids, radius, may_split, timings)
@@ -135,6 +135,13 @@ def build_region(
         else:
             queue[:0] = [(part, False) for part in out]
     return Region(grids, _followers(report, prep, aside, grids, selection.shapes, subject(labels), radius))
+
+
+def _by_area(prep: PreparedMesh, pieces: Sequence[Piece]) -> list[Piece]:
+    """The pieces by their area in the patch, largest first (ties in the selection's order), so a
+    layer is judged against the surface under it: a fine strap follows the coarser body it lies on."""
+    area = [float(np.linalg.norm(face_normals(prep.vertices[p.vertices], p.faces), axis=1).sum()) for p in pieces]
+    return [pieces[k] for k in sorted(range(len(pieces)), key=lambda k: -area[k])]
 
 
 def build_grids(
@@ -161,9 +168,10 @@ def _solve_alone(prep: PreparedMesh, piece: Piece, selection: Any, states: Seque
     square = REGIONS[options.region].square
     if piece.enclosed and not square:
         return _Aside(piece, *_enclosed_words(piece))
-    if grids and not square and layered(prep.vertices, piece, Surface.of(grids), _moved(grids), radius):
-        return _Aside(piece, "a piece", f"lies on a larger solved piece as a layer (within {LAYER_GAP:g} of the "
-                      "deformation radius)")
+    hit = bool(np.isin(_landing(prep, selection, states), piece.vertices[piece.inside]).any())
+    why = on_solved(prep.vertices, piece, Surface.of(grids), _moved(grids), radius, hit) if grids and not square else None
+    if why is not None:
+        return _Aside(piece, "a piece", why)
     t = time.perf_counter()
     try:
         cut = cut_piece(prep, piece, selection.shapes, projection=options.projection, region=options.region)
@@ -184,6 +192,16 @@ def _solve_alone(prep: PreparedMesh, piece: Piece, selection: Any, states: Seque
         return _Aside(piece, "a piece", f"is too small to solve alone: {active} active grid nodes, fewer than "
                       f"the {MIN_ACTIVE_NODES} of the 13-point stencil")
     return proxy
+
+
+def _landing(prep: PreparedMesh, selection: Any, states: Sequence[Any]) -> np.ndarray:
+    """The welded vertex inside the region nearest each pushing force's center (where it lands)."""
+    inside = np.concatenate([p.vertices[p.inside] for p in selection.pieces])
+    if inside.size == 0:
+        return inside
+    centers = np.array([s.center for s in states if s.magnitude != 0] or [states[0].center])
+    d = np.linalg.norm(prep.vertices[inside][None, :, :] - centers[:, None, :], axis=2)
+    return inside[np.argmin(d, axis=1)]
 
 
 def _enclosed_words(piece: Any) -> tuple[str, str]:
