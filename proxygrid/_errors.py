@@ -16,5 +16,6 @@ class SceneError(ProxygridError):
 
 class ProxygridWarning(UserWarning):
     """Something a deformation did that the user should know: a region that catches nothing, a piece
-    left unmoved, a radius that makes no sense, an unphysical dent. The message names the force (its
-    index in the forces list) and the piece (its vertex count and where it is)."""
+    made to follow the surface it sits on or left unmoved, a radius that makes no sense, an
+    unphysical dent. The message names the force (its index in the forces list) and the piece (its
+    vertex count and where it is)."""

@@ -25,7 +25,9 @@ class Closest(NamedTuple):
     bary: np.ndarray
 
 
-def closest_pairs(p: np.ndarray, tri: np.ndarray, degenerate: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def closest_pairs(
+    p: np.ndarray, tri: np.ndarray, degenerate: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """The closest point on triangle ``tri[k]`` (k, 3, 3) to point ``p[k]`` (k, 3): squared
     distances (k,) and barycentric coordinates (k, 3). A degenerate triangle (``degenerate``, by
     default one with no area up to round-off) is taken as its three edges."""

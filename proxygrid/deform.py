@@ -76,9 +76,10 @@ def deform(
     -----
     ProxygridWarning
         For each thing the user must be told (also in ``report.warnings``): a force's region that
-        catches no vertex, a piece left unmoved (a closed piece or an open sheet wholly inside the
-        sphere, a piece no map can flatten, one too small for the grid), a force radius beyond the
-        deformation radius, a peak displacement beyond it.
+        catches no vertex, a piece not solved alone (a closed piece or an open sheet wholly inside
+        the sphere, a piece no map can flatten, one too small for the grid, a layer on a larger
+        piece) that was made to follow the solved surface it sits on or, with none near, left
+        unmoved, a force radius beyond the deformation radius, a peak displacement beyond it.
     """
     m = load_mesh(mesh)
     options = GridOptions.checked(resolution, spacing, projection, region, u_axis)

@@ -128,7 +128,8 @@ def on_solved(vertices: np.ndarray, piece: Any, surface: Surface, moved: np.ndar
     dist = np.sqrt(nearest(vertices, ids, surface)[0].d2)
     if np.mean(dist <= LAYER_GAP * radius) >= LAYER_SHARE:
         return f"lies on a solved piece as a layer (within {LAYER_GAP:g} of the deformation radius)"
-    if not hit and dist.min() <= SITS_ON_EDGES * median_edge(vertices, piece) and dist.max() <= sits_on(vertices, piece, radius):
+    touches = dist.min() <= SITS_ON_EDGES * median_edge(vertices, piece)
+    if not hit and touches and dist.max() <= sits_on(vertices, piece, radius):
         return "touches a solved piece and lies within its reach"
     return None
 

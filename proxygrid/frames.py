@@ -46,7 +46,7 @@ class Frame:
     stats : FrameStats
         What the frame did (`proxygrid.stats.FrameStats`): solves, factorizations and substeps,
         why it was skipped, seconds by stage, the proxy grids in use and their node displacements,
-        pieces left unmoved. Also readable as ``stats["solves"]``.
+        pieces made to follow or left unmoved. Also readable as ``stats["solves"]``.
     """
 
     __slots__ = ("number", "stats", "_arrays")

@@ -169,9 +169,10 @@ def _solve_alone(prep: PreparedMesh, piece: Piece, selection: Any, states: Seque
     if piece.enclosed and not square:
         return _Aside(piece, *_enclosed_words(piece))
     hit = bool(np.isin(_landing(prep, selection, states), piece.vertices[piece.inside]).any())
-    why = on_solved(prep.vertices, piece, Surface.of(grids), _moved(grids), radius, hit) if grids and not square else None
-    if why is not None:
-        return _Aside(piece, "a piece", why)
+    if grids and not square:
+        why = on_solved(prep.vertices, piece, Surface.of(grids), _moved(grids), radius, hit)
+        if why is not None:
+            return _Aside(piece, "a piece", why)
     t = time.perf_counter()
     try:
         cut = cut_piece(prep, piece, selection.shapes, projection=options.projection, region=options.region)

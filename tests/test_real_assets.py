@@ -135,3 +135,42 @@ def test_a_fold_under_every_map_is_split_and_solved(monkeypatch, meshes):
     # the flap rides on the base: under the force both dent by the same amount
     at = np.abs(v[:, 0]) + np.abs(v[:, 1]) < 0.05
     assert np.abs(d[flap & at, 2].mean() - d[base & at, 2].mean()) < 0.1 * np.abs(d).max()
+
+
+SHARED = "../shared/meshes"
+
+
+def _shared_rows(name, count):
+    from proxygrid import load_mesh
+    from benchmarks.asset_checks import pokes
+    from proxygrid.topology import border_edges
+
+    mesh = load_mesh(f"{SHARED}/{name}.obj")
+    v, f = mesh.welded_vertices, mesh.welded_faces
+    rim = v[np.unique(border_edges(f, len(v)))]
+    rows = []
+    for poke in pokes(v, f, 15, count):
+        d, _, notes = displacement(v, f, poke, 33)
+        near_rim = rim.size > 0 and np.linalg.norm(rim - poke.center, axis=1).min() < 0.3 * poke.radius
+        rows.append((checks(v, f, poke, d, notes=notes), near_rim))
+    return rows
+
+
+def _assert_shared(name, count):
+    for c, near_rim in _shared_rows(name, count):
+        assert c.outside == 0.0 and c.layer < 0.1, c
+        if name in ("stanford-bunny", "spot"):  # dense meshes with no open border near the pokes
+            assert c.crack < 1.0 and c.flips == 0 and c.nearest >= 0.5, c
+        elif not near_rim:  # a mesh's own open border is clamped (README, "not good at")
+            assert c.nearest >= 0.5, c
+
+
+@pytest.mark.parametrize("name", ["stanford-bunny", "spot", "suzanne", "teapot"])
+def test_shared_meshes_at_seeded_positions(name):
+    _assert_shared(name, 4)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["stanford-bunny", "spot", "suzanne", "teapot"])
+def test_shared_meshes_at_twenty_seeded_positions(name):
+    _assert_shared(name, 20)

@@ -173,3 +173,20 @@ def test_the_command_line_says_each_warning_once_on_stderr_and_exits_0(tmp_path,
     listed = [f["stats"]["warnings"] for f in data["frames"]]
     assert listed == ([[message]] if not frames else [[], [message], [message], [message]])
     assert list(data["summary"]["warnings"].values()) == [1 if not frames else 3]
+
+
+def test_the_command_line_says_a_piece_was_made_to_follow(tmp_path):
+    v, f = with_blob()
+    mesh = tmp_path / "blob.obj"
+    mesh.write_text("".join(f"v {x:.17g} {y:.17g} {z:.17g}\n" for x, y, z in v)
+                    + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in f))
+    stats = tmp_path / "stats.json"
+    result = proxygrid("deform", mesh, "--center", "0,0,0", "--direction", "0,0,-1", "--magnitude", "1",
+                       "--force-radius", "0.15", "--deform-radius", "0.3", "--resolution", "17",
+                       "--out", tmp_path / "out", "--json", stats, "--quiet")
+    assert result.returncode == 0, result.stderr
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("proxygrid: warning: forces[0]: a closed piece of 42 vertices")
+    assert "made to follow the surface it sits on" in lines[0]
+    data = json.loads(stats.read_text())
+    assert data["frames"][0]["stats"]["followed"] == [lines[0].removeprefix("proxygrid: warning: ")]
