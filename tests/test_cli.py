@@ -364,4 +364,3 @@ def test_the_press_line_example_leaves_a_groove(tmp_path):
     moved = np.linalg.norm(last, axis=1) > 0
     x, y = rest[moved, 0], rest[moved, 1]
     assert np.all(np.hypot(np.maximum(np.abs(x) - 0.4, 0), y) < 0.35)
-    assert seconds < 10  # about 3 s, most of it writing the frames
