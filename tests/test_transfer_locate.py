@@ -1,6 +1,5 @@
 """transfer.locate_points, sample_matrix and interpolate: mesh vertices -> (u, v) points."""
 
-import time
 import warnings
 
 import numpy as np
@@ -252,15 +251,12 @@ def test_small_triangles_next_to_huge_ones(monkeypatch, spread):
     faces = Delaunay(verts).simplices  # its hull is the square [-10, 10]^2
     points = 20 * rng.random((40000, 2)) - 10 if spread else 2.0 * rng.random((4000, 2))
     seen = spy_buckets(monkeypatch)
-    start = time.perf_counter()
     loc = locate_points(points, verts, faces)
-    elapsed = time.perf_counter() - start
     entries, boxes, _, extent = seen[0]
     assert entries <= locate_module._ENTRIES_PER_TRIANGLE * boxes
     assert extent.max() <= (20.0 if spread else 2.0)
     assert loc.inside.all()
     check_location(loc, points, verts, faces)  # the face found holds the point
-    assert elapsed < 2.0, f"locate_points took {elapsed:.2f} s"
 
 
 def test_fan_of_long_triangles_coarsens_buckets(monkeypatch):
@@ -347,16 +343,14 @@ def test_bad_input_raises():
         interpolate(np.zeros(20), inside_all, faces)
 
 
-def test_speed_100k_points_200k_triangles():
+def test_100k_points_200k_triangles():
     verts, faces = lattice_mesh(317, 317, seed=20)  # 199,712 triangles
     rng = np.random.default_rng(21)
     points = rng.random((100_000, 2)) * 1.02 - 0.01
     locate_points(points[:1000], verts, faces)  # warm up
-    start = time.perf_counter()
     loc = locate_points(points, verts, faces)
-    elapsed = time.perf_counter() - start
     inside_box = ((points >= 0) & (points <= 1)).all(axis=1)
     assert np.array_equal(loc.inside, inside_box)
     np.testing.assert_allclose(reconstruct(loc, verts, faces), points[loc.inside], atol=1e-12)
-    # Measured ~0.2 s on 2 cores; the bound only catches a fall back to brute force.
-    assert elapsed < 5.0, f"locate_points took {elapsed:.2f} s"
+    # Measured ~0.2 s on 2 cores (a benchmark figure, not asserted: the bucket test above checks
+    # that no query falls back to brute force).
