@@ -125,9 +125,11 @@ def build_region(
     grids: list[ProxyGrid] = []
     aside: list[_Aside] = []
     queue = [(piece, True) for piece in _by_area(prep, selection.pieces)]
+    landing = _landing(prep, selection, states)
     while queue:
         piece, may_split = queue.pop(0)
-        out = _solve_alone(prep, piece, selection, states, options, grids, radius, may_split, timings)
+        hit = bool(np.isin(landing, piece.vertices[piece.inside]).any())
+        out = _solve_alone(prep, piece, selection, states, options, grids, (radius, hit, may_split), timings)
         if isinstance(out, ProxyGrid):
             grids.append(out)
         elif isinstance(out, _Aside):
@@ -161,14 +163,16 @@ def _moved(grids: Sequence[ProxyGrid]) -> np.ndarray:
 
 
 def _solve_alone(prep: PreparedMesh, piece: Piece, selection: Any, states: Sequence[Any], options: GridOptions,
-                 grids: list[ProxyGrid], radius: float, may_split: bool,
+                 grids: list[ProxyGrid], how: tuple[float, bool, bool],
                  timings: dict[str, float] | None) -> ProxyGrid | _Aside | list[Piece]:
     """One piece through cut, flatten and grid: its grid; or why it is not solved alone; or, for a
-    patch that folds under every map, its parts split where it turns over (`split_at_folds`)."""
+    patch that folds under every map, its parts split where it turns over (`split_at_folds`).
+    ``how``: the region's deformation radius, whether the force lands on the piece, whether it may
+    be split."""
+    radius, hit, may_split = how
     square = REGIONS[options.region].square
     if piece.enclosed and not square:
         return _Aside(piece, *_enclosed_words(piece))
-    hit = bool(np.isin(_landing(prep, selection, states), piece.vertices[piece.inside]).any())
     if grids and not square:
         why = on_solved(prep.vertices, piece, Surface.of(grids), _moved(grids), radius, hit)
         if why is not None:
@@ -197,7 +201,7 @@ def _solve_alone(prep: PreparedMesh, piece: Piece, selection: Any, states: Seque
 
 def _landing(prep: PreparedMesh, selection: Any, states: Sequence[Any]) -> np.ndarray:
     """The welded vertex inside the region nearest each pushing force's center (where it lands)."""
-    inside = np.concatenate([p.vertices[p.inside] for p in selection.pieces])
+    inside = np.concatenate([p.vertices[p.inside] for p in selection.pieces] + [np.zeros(0, dtype=np.int64)])
     if inside.size == 0:
         return inside
     centers = np.array([s.center for s in states if s.magnitude != 0] or [states[0].center])
