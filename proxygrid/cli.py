@@ -7,6 +7,8 @@
                           --deform-radius R [--kind sphere|line|radial] [--end X,Y,Z]
                           [--frames A:B | --static] --out DIR [material and scene options]
     proxygrid demo [--out DIR]
+    proxygrid sweep SCENE.toml --set KEY=VALUES ... [--workers N | --scheduler tcp://HOST:PORT] [run's options]
+    proxygrid render DIR [--workers N | --scheduler tcp://HOST:PORT] [render options]
 
 Frames go to ``DIR/<mesh name>.0001.obj`` (the frame number zero-padded to 4 digits), a static
 deformation to ``DIR/<mesh name>.static.obj``; each file is written atomically. Exit status: 0 on
@@ -31,6 +33,7 @@ from solver.stepper import SCHEMES
 
 from ._errors import ProxygridError
 from .cli_commands import DEMO_OUT, cmd_demo, cmd_deform, cmd_run
+from .cli_sweep import add_render, add_sweep
 from .cli_options import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,
@@ -163,11 +166,16 @@ def _add_run(commands: argparse._SubParsersAction) -> None:
         description="Run a TOML scene file (see the README, 'Scene files') and write its frames to "
                     "DIR/<mesh name>.0001.obj, ...", allow_abbrev=False)
     run.add_argument("scene", type=Path, metavar="SCENE.toml", help="the scene file")
-    run.add_argument("--frames", type=frame_range, metavar="A:B",
-                     help="frames to write, both included (default: the file's frames)")
-    _output_options(run, out_help="output folder, created if missing (default: the file's [output] dir)")
-    _render_options(run)
+    _run_options(run)
     run.set_defaults(handler=cmd_run)
+
+
+def _run_options(parser: argparse.ArgumentParser) -> None:
+    """``run``'s frames, output and render options (``sweep`` takes the same, per case)."""
+    parser.add_argument("--frames", type=frame_range, metavar="A:B",
+                        help="frames to write, both included (default: the file's frames)")
+    _output_options(parser, out_help="output folder, created if missing (default: the file's [output] dir)")
+    _render_options(parser)
 
 
 def _add_deform(commands: argparse._SubParsersAction) -> None:
@@ -205,7 +213,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = OptionParser(
         prog=PROG,
         description="Elastic deformation of triangle meshes on a virtual (u,v) proxy grid.",
-        epilog="Exit status: 0 success, 2 bad input (one line on stderr), 130 interrupted.\n"
+        epilog="Exit status: 0 success, 1 some sweep case failed, 2 bad input (one line on stderr), "
+               "130 interrupted.\n"
                "Run 'proxygrid COMMAND --help' for a command's options.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         allow_abbrev=False,
@@ -215,6 +224,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run(commands)
     _add_deform(commands)
     _add_demo(commands)
+    add_sweep(commands, _run_options, _FORMATTER)
+    add_render(commands, _render_options, _FORMATTER)
     return parser
 
 
@@ -237,7 +248,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"{PROG} {version('proxygrid')}")
             return EXIT_OK
         if args.command is None:
-            raise CommandError("COMMAND: required: run, deform or demo (see proxygrid --help)")
+            raise CommandError("COMMAND: required: run, deform, demo, sweep or render (see proxygrid --help)")
         return args.handler(args)
     except (CommandError, ProxygridError) as err:
         return _error(" ".join(str(err).split()))

@@ -36,7 +36,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     return execute(Job(
         build=lambda: build_scene(spec), mesh=spec.mesh, frames=frames, static_frame=frames[0], out=out,
         format=args.format or spec.output.format, json=args.json, overwrite=args.overwrite, quiet=args.quiet,
-        command="run", scene_file=args.scene, render=_render_request(args, spec.render), movie=args.movie))
+        command="run", scene_file=args.scene, render=_render_request(args, spec.render), movie=args.movie,
+        look=_render_values(args, spec.render)))
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
@@ -109,7 +110,15 @@ def cmd_deform(args: argparse.Namespace) -> int:
     return execute(Job(
         build=build, mesh=mesh, frames=args.frames, static_frame=start, out=args.out,
         format=args.format or "obj", json=args.json, overwrite=args.overwrite, quiet=args.quiet,
-        command="deform", render=_render_request(args, {}), movie=args.movie))
+        command="deform", render=_render_request(args, {}), movie=args.movie,
+        look=_render_values(args, {})))
+
+
+def _render_values(args: argparse.Namespace, from_file: dict[str, Any]) -> dict[str, Any]:
+    """The RenderOptions keywords a command asks for: the scene file's [render], then the flags."""
+    flags = {"size": args.size, "background": args.background, "camera": args.camera, "overlays": args.overlays,
+             "sphere_style": args.sphere_style}
+    return {**from_file, **{k: v for k, v in flags.items() if v is not None}}
 
 
 def _render_request(args: argparse.Namespace, from_file: dict[str, Any]) -> Any:
@@ -123,10 +132,7 @@ def _render_request(args: argparse.Namespace, from_file: dict[str, Any]) -> Any:
         return None
     from .render_options import RenderOptions
 
-    flags = {"size": args.size, "background": args.background, "camera": args.camera, "overlays": args.overlays,
-             "sphere_style": args.sphere_style}
-    values = {**from_file, **{k: v for k, v in flags.items() if v is not None}}
     try:
-        return RenderOptions(**values).checked()
+        return RenderOptions(**_render_values(args, from_file)).checked()
     except ProxygridError as err:
         raise CommandError(f"--{one_flag(str(err))}") from None

@@ -1,7 +1,9 @@
 """Running a command's job: check the outputs, compute and write the frames, report.
 
 Frames go to ``DIR/<mesh name>.0001.obj`` (the frame number zero-padded to 4 digits), a static
-deformation to ``DIR/<mesh name>.static.obj``; each file is written atomically. An interrupted run
+deformation to ``DIR/<mesh name>.static.obj``; each file is written atomically. Once every frame is
+written, ``DIR/<mesh name>.run.json`` records what ``proxygrid render DIR`` needs to draw them again
+(`proxygrid.run_record`). An interrupted run
 keeps the frames already written and leaves no partial file. Each distinct `ProxygridWarning` of
 the run is one line on stderr, ``proxygrid: warning: ...``, and the run still exits 0.
 """
@@ -21,6 +23,7 @@ from ._errors import ProxygridWarning
 from .cli_options import EXIT_INTERRUPTED, EXIT_OK, PROG, CommandError
 from .cli_render import HeldFrames, check_movie_tools, checked_options, render_held
 from .cli_report import frame_record, progress, run_record, summary_text, write_json
+from .run_record import write_run_record
 
 
 @dataclass
@@ -40,6 +43,9 @@ class Job:
     scene_file: Path | None = None
     render: Any = None  # RenderOptions when rendering
     movie: Path | None = None
+    look: dict[str, Any] | None = None  # the render options asked for (rendering or not), for the run record
+    watch: Callable[[Any], None] | None = None  # called with each frame once it is written
+    summary: dict[str, Any] | None = None  # the run's summary, set when the run is done
 
 
 def frame_path(out: Path, name: str, frame: int | None, fmt: str) -> Path:
@@ -121,6 +127,8 @@ def _write_frames(job: Job, scene: Any, name: str, targets: list[Path], held: He
             records.append({"number": frame.number, "file": str(target), "stats": frame_record(frame.stats)})
             if held is not None:
                 held.add(frame)
+            if job.watch is not None:
+                job.watch(frame)
             if bar is not None:
                 bar.update()
     except KeyboardInterrupt:
@@ -159,6 +167,7 @@ def _execute_in(job: Job, name: str, targets: list[Path], images: list[Path]) ->
     if written is None:
         return EXIT_INTERRUPTED
     records, writing = written
+    write_run_record(job, scene, name)
     rendered = None
     if held is not None:
         rendered = render_held(job, scene, held, images, records)
@@ -180,6 +189,7 @@ def _execute_in(job: Job, name: str, targets: list[Path], images: list[Path]) ->
             "frames": records,
             "summary": summary,
         })
+    job.summary = summary
     if not job.quiet:
         print(summary_text(job.out, targets, summary))
     return EXIT_OK

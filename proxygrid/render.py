@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import os
 import time
-from typing import Callable, Iterable, Sequence
+from typing import Any, Callable, Iterable, Sequence
 
 from ._errors import ProxygridError
 from .render_camera import camera_position, push_directions
@@ -34,7 +34,7 @@ from .scene import Frame, Scene
 
 __all__ = [
     "OVERLAYS", "SPHERE_STYLES", "VIEWS", "RenderOptions", "RenderSummary", "check_options", "frame_path",
-    "render_frames", "write_movie",
+    "render_frames", "sequence_look", "write_movie",
 ]
 
 
@@ -62,6 +62,16 @@ def check_options(options: RenderOptions) -> RenderOptions:
     return options
 
 
+def sequence_look(todo: Any, view: MeshView, options: RenderOptions) -> tuple[Any, tuple[float, float]]:
+    """(camera, color range) of a whole sequence: the camera framed on every frame (unless given) and
+    the displacement range of every frame (unless ``clim`` is given)."""
+    explicit = not isinstance(options.camera, str)
+    points, top = survey(todo, view.surface, options.overlays, full=not explicit or options.clim is None)
+    colors = options.clim if options.clim is not None else (0.0, top if top > 0 else 1.0)
+    directions = push_directions(todo.scene.forces, view.surface) if options.camera == "auto" else ()
+    return camera_position(points, options.camera, options.size, directions=directions), colors
+
+
 def render_frames(
     frames: Scene | Iterable[Frame],
     out_dir: str | os.PathLike,
@@ -75,6 +85,7 @@ def render_frames(
     overwrite: bool = False,
     copy_unchanged: bool = True,
     on_frame: Callable[[Frame, str], None] | None = None,
+    look: tuple[Any, tuple[float, float]] | None = None,
 ) -> RenderSummary:
     """Render frames off-screen to ``out_dir/<name>.0001.png`` and so on.
 
@@ -102,6 +113,9 @@ def render_frames(
         Copy the image of a frame that draws the same as the one before (default True).
     on_frame : callable, optional
         Called with each frame and "rendered" or "copied" once its image is written.
+    look : (camera, color range), optional
+        The `sequence_look` of a whole sequence these frames are part of (``proxygrid render DIR``
+        draws a sequence in parts, each as the whole would be drawn); default: these frames' own.
 
     Returns
     -------
@@ -126,11 +140,7 @@ def render_frames(
     name = todo.scene.mesh.name if name is None else str(name)
     targets = image_targets(out_dir, name, todo.numbers, paths, overwrite)
     view = MeshView(todo.scene.mesh)
-    explicit = not isinstance(options.camera, str)
-    points, top = survey(todo, view.surface, options.overlays, full=not explicit or options.clim is None)
-    colors = options.clim if options.clim is not None else (0.0, top if top > 0 else 1.0)
-    directions = push_directions(todo.scene.forces, view.surface) if options.camera == "auto" else ()
-    camera = camera_position(points, options.camera, options.size, directions=directions)
+    camera, colors = sequence_look(todo, view, options) if look is None else look
     ink = text_color(options.background)
     stage = Stage(options, view, colors, camera, ink)
     label = FrameLabel(ink, options.size[1]) if options.frame_label else None

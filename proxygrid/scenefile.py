@@ -63,7 +63,8 @@ __all__ = ["FORMATS", "Output", "SceneFile", "SceneSpec", "load_scene", "read_sc
 #: Output file formats, as written by `save_mesh`.
 FORMATS = tuple(suffix.lstrip(".") for suffix in MESH_SUFFIXES)
 
-TOP_KEYS = ("mesh", "frames", "fps", "dt", "start_frame", "scheme", "material", "force", "grid", "output", "render")
+TOP_KEYS = ("mesh", "frames", "fps", "dt", "start_frame", "scheme", "material", "force", "grid", "output", "render",
+            "sweep")  # [sweep]: read by `proxygrid.sweep_cases`, not here
 FORCE_KEYS = ("center", "direction", "magnitude", "force_radius", "deform_radius", "kind", "end")
 #: The [[force]] keys every force needs (``direction`` too, but for a radial force; ``end`` for a line force).
 FORCE_REQUIRED = ("center", "magnitude", "force_radius", "deform_radius")
@@ -152,12 +153,13 @@ def load_scene(path: str | Path) -> SceneFile:
     return SceneFile(spec.path, build_scene(spec), spec.frames, spec.output, spec)
 
 
-def build_scene(spec: SceneSpec) -> Any:
-    """The Scene of a checked scene file; its errors are prefixed with the file's name."""
+def build_scene(spec: SceneSpec, mesh: Any = None) -> Any:
+    """The Scene of a checked scene file (on ``mesh``, its mesh already loaded, if given); its errors
+    are prefixed with the file's name."""
     from .scene import Scene
 
     try:
-        scene = Scene(spec.mesh, material=spec.material, forces=spec.forces, **spec.options)
+        scene = Scene(spec.mesh if mesh is None else mesh, material=spec.material, forces=spec.forces, **spec.options)
     except ProxygridError as err:
         message = re.sub(rf"^({'|'.join(GRID_KEYS)})(?=[=:])", r"grid.\1", _one_line(err))
         raise SceneError(f"{_label(spec.path)}: {message}") from None
@@ -166,6 +168,18 @@ def build_scene(spec: SceneSpec) -> Any:
 
 def read_scene_file(path: str | Path) -> SceneSpec:
     """Read and check a TOML scene file without loading its mesh (see `load_scene`)."""
+    path = Path(path)
+    return spec_from_doc(path, read_scene_doc(path))
+
+
+def spec_from_doc(path: str | Path, doc: dict[str, Any]) -> SceneSpec:
+    """Check a parsed scene document as the file ``path`` (relative paths are read from its folder)."""
+    path = Path(path)
+    return _Reader(_label(path), path).read(doc)
+
+
+def read_scene_doc(path: str | Path) -> dict[str, Any]:
+    """A scene file's TOML document, parsed but not checked."""
     path = Path(path)
     label = _label(path)
     try:
@@ -185,7 +199,7 @@ def read_scene_file(path: str | Path) -> SceneSpec:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise SceneError(f"{label}: {_toml_error(err, text)}") from None
-    return _Reader(label, path).read(doc)
+    return doc
 
 
 def _label(path: Path) -> str:
@@ -248,10 +262,10 @@ class _Reader:
             elsewhere = {k: t for t, keys in _TABLES.items() if t != table for k in keys}
             elsewhere.update({k: "" for k in TOP_KEYS if table})
             hint = difflib.get_close_matches(key, valid, n=1, cutoff=0.6)
-            if hint:
-                problem = f"unknown key; did you mean {hint[0]!r}?"
-            elif key in elsewhere:
+            if key in elsewhere:  # an exact key of another table is the better hint ('creep' is not 'sweep')
                 problem = f"unknown key here; it belongs {_home(elsewhere[key])}"
+            elif hint:
+                problem = f"unknown key; did you mean {hint[0]!r}?"
             elif hint := difflib.get_close_matches(key, list(elsewhere), n=1, cutoff=0.6):
                 problem = f"unknown key; did you mean {hint[0]!r} {_home(elsewhere[hint[0]])}?"
             else:
