@@ -13,6 +13,7 @@ from .mesh import Mesh, load_mesh, save_mesh
 from .model import Force, Material
 from .scene import Frame, Scene
 from .scenefile import SceneFile, load_scene
+from .sweep_driver import sweep
 
 __all__ = [
     "DeformReport",
@@ -30,4 +31,5 @@ __all__ = [
     "load_mesh",
     "load_scene",
     "save_mesh",
+    "sweep",
 ]
