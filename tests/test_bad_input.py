@@ -235,7 +235,8 @@ def test_awkward_meshes_deform_or_report_the_piece_left_unmoved(name, tmp_path, 
     before = digest(mesh)
     status, _ = cli(capsys, "deform", mesh, *FORCE, "--frames", "1:3", "--out", tmp_path / "out", "--quiet")
     assert status == 0
-    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [f"sheet.{k:04d}.obj" for k in (1, 2, 3)]
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [*(f"sheet.{k:04d}.obj" for k in (1, 2, 3)),
+                                                                 "sheet.run.json"]
     assert digest(mesh) == before
 
 

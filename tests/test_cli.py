@@ -94,7 +94,7 @@ def test_deform_static_writes_one_file_and_leaves_the_input_alone(tmp_path, shee
     assert result.stderr == ""  # no progress bar when stderr is not a terminal
     assert digest(sheet) == before
     out = tmp_path / "sheet.static.obj"
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["sheet.obj", "sheet.static.obj"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sheet.obj", "sheet.run.json", "sheet.static.obj"]
     moved = load_mesh(out).vertices - load_mesh(sheet).vertices
     assert moved[:, 2].min() < 0 and np.abs(moved[:, :2]).max() < 1e-12
     assert "wrote 1 frame" in result.stdout and "solves 1" in result.stdout
@@ -105,7 +105,8 @@ def test_deform_frames_and_run_write_zero_padded_frames(tmp_path, sheet, scene):
     result = proxygrid("deform", sheet, *FORCE, "--frames", "1:3", "--density", "1", "--damping", "5",
                        "--center", "-0.1,0,0", "--out", out)  # a negative vector, and a later flag wins
     assert result.returncode == 0, result.stderr
-    assert sorted(p.name for p in out.iterdir()) == ["sheet.0001.obj", "sheet.0002.obj", "sheet.0003.obj"]
+    assert sorted(p.name for p in out.iterdir()) == ["sheet.0001.obj", "sheet.0002.obj", "sheet.0003.obj",
+                                                      "sheet.run.json"]
     first, last = (load_mesh(out / f"sheet.000{k}.obj").vertices for k in (1, 3))
     assert np.array_equal(first, load_mesh(sheet).vertices)  # frame 1 = start_frame: the rest mesh
     assert last[:, 2].min() < 0
@@ -113,7 +114,7 @@ def test_deform_frames_and_run_write_zero_padded_frames(tmp_path, sheet, scene):
     out = tmp_path / "run"
     result = proxygrid("run", scene, "--out", out, "--format", "ply", "--frames", "2:3")
     assert result.returncode == 0, result.stderr
-    assert sorted(p.name for p in out.iterdir()) == ["sheet.0002.ply", "sheet.0003.ply"]
+    assert sorted(p.name for p in out.iterdir()) == ["sheet.0002.ply", "sheet.0003.ply", "sheet.run.json"]
     assert "wrote 2 frames" in result.stdout
 
 
@@ -263,12 +264,12 @@ def test_demo_runs_the_demo_scene(tmp_path):
     assert result.returncode == 0, result.stderr
     # the demo renders by default: an image next to each frame
     assert sorted(p.name for p in out.iterdir()) == ["sheet.0001.obj", "sheet.0001.png", "sheet.0002.obj",
-                                                    "sheet.0002.png"]
+                                                    "sheet.0002.png", "sheet.run.json"]
     assert f"demo frames are in {out}" in result.stdout
     out = tmp_path / "plain"
     result = proxygrid("demo", "--out", out, "--frames", "1:2", "--no-render", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
-    assert sorted(p.name for p in out.iterdir()) == ["sheet.0001.obj", "sheet.0002.obj"]
+    assert sorted(p.name for p in out.iterdir()) == ["sheet.0001.obj", "sheet.0002.obj", "sheet.run.json"]
 
 
 def test_negative_values_after_flags(tmp_path, sheet, capsys):
@@ -296,7 +297,8 @@ def test_a_line_force_and_a_radial_force_write_frames(tmp_path, sheet):
     line = proxygrid("deform", sheet, *SPHERE_FREE, "--kind", "line", "--center", "-0.4,0,0", "--end", "0.4,0,0",
                      "--direction", "0,0,-1", "--force-radius", "0.2", "--frames", "1:3", "--out", tmp_path / "line")
     assert line.returncode == 0, line.stderr
-    assert sorted(p.name for p in (tmp_path / "line").iterdir()) == [f"sheet.000{k}.obj" for k in (1, 2, 3)]
+    assert sorted(p.name for p in (tmp_path / "line").iterdir()) == [*(f"sheet.000{k}.obj" for k in (1, 2, 3)),
+                                                                  "sheet.run.json"]
     moved = load_mesh(tmp_path / "line" / "sheet.0003.obj").vertices - rest
     assert moved[:, 2].min() < 0
     # the capsule around the segment moves, farther along x than a sphere of the same radius would

@@ -369,7 +369,8 @@ def test_cli_render_and_movie_end_to_end(tmp_path):
     assert result.returncode == 0, result.stderr
     assert result.stderr == ""  # no warning about a display, no progress bar off a terminal
     names = sorted(p.name for p in out.iterdir())
-    assert names == sorted([f"sheet.000{k}.obj" for k in range(1, 7)] + [f"sheet.000{k}.png" for k in range(1, 7)])
+    assert names == sorted([f"sheet.000{k}.obj" for k in range(1, 7)] + [f"sheet.000{k}.png" for k in range(1, 7)]
+                           + ["sheet.run.json"])
     assert PIL.open(out / "sheet.0003.png").size == (160, 120)  # the file's [render] size
     assert tuple(image(out / "sheet.0001.png")[-1, 0]) == (0x20, 0x30, 0x40)  # and background
     with PIL.open(movie) as gif:
@@ -448,7 +449,7 @@ def test_cli_deform_static_renders_one_image_with_an_explicit_camera(tmp_path):
             "--force-radius", "0.3", "--deform-radius", "0.7", "--resolution", "9", "--out", str(out), "--quiet",
             "--render", "--size", "96x64", "--camera", "-0.5,-2,3:0,0,0:0,0,1", "--sphere-style", "translucent"]
     assert main(args) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["sheet.static.obj", "sheet.static.png"]
+    assert sorted(p.name for p in out.iterdir()) == ["sheet.run.json", "sheet.static.obj", "sheet.static.png"]
     assert PIL.open(out / "sheet.static.png").size == (96, 64)
     assert main([*args[:-8], "--frames", "1:2", "--movie", str(tmp_path / "m.mp4"), "--overwrite"]) == 0
     assert (tmp_path / "m.mp4").stat().st_size > 0

@@ -254,7 +254,7 @@ def test_values_ranges_and_the_sweep_table(tmp_path):
     assert len(cases(params)) == 6 and cases(params)[1] == {"material.b": 1, "force[0].magnitude": 5.0}
     assert apply(doc, cases(params)[5]) == {"force": [{"magnitude": 10.0}], "material": {"b": 2}}
     assert doc["force"][0]["magnitude"] == 1.0  # the document itself is left alone
-    with pytest.raises(pg.ProxygridError, match=r"s\.toml: force\[1\]\.magnitude: the scene has 1 \[\[force\]\] table "):
+    with pytest.raises(pg.ProxygridError, match=r"s\.toml: force\[1\]\.magnitude: the scene has 1 \[\[force\]\] "):
         check_keys("s.toml", doc, ["force[1].magnitude"])
 
 
