@@ -11,7 +11,7 @@ In a scene file the ``[sweep]`` table says the same::
 
     [sweep]
     "material.b" = [0.5, 1, 2]
-    "force[0].magnitude" = "10:40:4"       # or [[sweep.force]]-free: quote keys with dots or brackets
+    "force[0].magnitude" = "10:40:4"       # quote keys that hold dots or brackets
 
 On the command line, ``--set material.b=0.5,1,2 --set force[0].magnitude=10:40:4`` (a ``--set`` of a
 key the file sweeps replaces its values).
