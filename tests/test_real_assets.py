@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import proxygrid as pg
-import _assets
+import _layered_assets as _assets
 from benchmarks.asset_checks import checks, displacement, force_of
 
 CASES = {
