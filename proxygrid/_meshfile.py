@@ -21,13 +21,15 @@ _SPACE[[9, 10, 11, 12, 13, 32]] = True
 class MeshArrays(NamedTuple):
     """A mesh as a file reader hands it over (checked: finite, faces in range).
 
-    vertices (n, 3) float64, faces (m, 3) int64 triangles, uv (n, 2) or None, normals (n, 3) or None.
+    vertices (n, 3) float64, faces (m, 3) int64 triangles, uv (n, 2) or None, normals (n, 3) or None,
+    layout: the file's own numbering (`proxygrid.layout.FileLayout`), or None.
     """
 
     vertices: NDArray[np.float64]
     faces: NDArray[np.int64]
     uv: NDArray[np.float64] | None
     normals: NDArray[np.float64] | None
+    layout: object | None = None
 
 
 class Tokens(NamedTuple):

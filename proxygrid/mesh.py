@@ -39,6 +39,7 @@ from . import _atomic, obj, ply
 from ._errors import MeshError
 from ._tolerances import NORMAL_MATCH_TOLERANCE, WELD_TOLERANCE
 from ._validate import mesh_array, mesh_faces
+from .layout import FileLayout, layout_of
 from .topology import face_normals
 
 if TYPE_CHECKING:
@@ -70,6 +71,9 @@ class Mesh:
         Texture coordinates it came with.
     normals : (n, 3) float or None
         Vertex normals it came with.
+    layout : FileLayout or None
+        How the loaded vertices and triangles sit in the file (`proxygrid.layout`): its positions
+        (unused ones too), its faces as written; set by the file readers. Written frames carry it.
 
     Raises
     ------
@@ -91,6 +95,7 @@ class Mesh:
     source: Path | None = None
     uv: NDArray[np.float64] | None = None
     normals: NDArray[np.float64] | None = None
+    layout: FileLayout | None = None
     weld_index: NDArray[np.int64] = field(init=False)
     welded_vertices: NDArray[np.float64] = field(init=False)
     welded_faces: NDArray[np.int64] = field(init=False)
@@ -106,6 +111,8 @@ class Mesh:
         normals = (
             None if self.normals is None else mesh_array(label, "normals", self.normals, 3, n)
         )
+        if self.layout is not None and len(self.layout.vertex_of) != n:
+            raise MeshError(f"{label}: layout has {len(self.layout.vertex_of)} loaded vertices, the mesh {n}")
         weld_index, first = _weld(vertices)
         welded_faces_all = weld_index[faces]
         keep = (
@@ -132,6 +139,7 @@ class Mesh:
             "faces": faces,
             "uv": uv,
             "normals": normals,
+            "layout": self.layout,
             "weld_index": weld_index,
             "welded_vertices": vertices[first],
             "welded_faces": welded_faces_all[keep],
@@ -206,6 +214,13 @@ class Mesh:
             result[~ok] = np.divide(given, given_length, out=np.zeros_like(given),
                                     where=given_length > 0)
         return result
+
+    def file_vertices(self, vertices: ArrayLike | None = None) -> NDArray[np.float64]:
+        """(p, 3) positions in the file's own order (its ``v`` lines or PLY vertex element, unused
+        ones at rest) from `vertices` (n, 3) in the loaded order (default: the loaded shape); a
+        mesh made from arrays is its own file order."""
+        verts = self.vertices if vertices is None else self._check_shape(vertices, "vertices")
+        return layout_of(self).file_positions(verts)
 
     @property
     def _label(self) -> str:
@@ -304,7 +319,7 @@ def _load_file(path: Path, name: str | None) -> Mesh:
     read = obj.read_obj if suffix == ".obj" else ply.read_ply
     arrays = read(label, data)
     return Mesh(arrays.vertices, arrays.faces, name=name or path.stem, source=path.resolve(),
-                uv=arrays.uv, normals=arrays.normals)
+                uv=arrays.uv, normals=arrays.normals, layout=arrays.layout)
 
 
 def _from_trimesh(source: Any, name: str | None) -> Mesh:
@@ -472,7 +487,7 @@ def save_mesh(
         if suffix == ".obj":
             obj.write_obj(fh, mesh, verts, normals)
         else:
-            ply.write_ply(fh, mesh, verts, normals, binary=encoding != "ascii")
+            ply.write_ply(fh, mesh, verts, normals, binary=None if encoding is None else encoding == "binary")
 
     try:
         _atomic.write_atomic(target, write)

@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 
 from ._errors import MeshError
 from ._meshfile import MeshArrays, NotANumber, Tokens, numbers, split_corners, text_rows, tokenize, triangulate
+from .layout import FileLayout, layout_of
 
 if TYPE_CHECKING:
     from .mesh import Mesh
@@ -85,7 +86,13 @@ def read_obj(label: str, data: bytes) -> MeshArrays:
     lines = _lines(tok)
     v, vt, vn = _vertex_lines(label, tok, lines)
     corners = _corners(label, tok, lines, len(v))
-    return _assemble(tok, lines, corners, v, vt, vn)
+    arrays, corner_vertex, vertex_of = _assemble(tok, lines, corners, v, vt, vn)
+    layout = FileLayout(
+        positions=v, vertex_of=vertex_of, sizes=corners.sizes, corner_vertex=corner_vertex,
+        corner_uv=corners.vt if vt is not None and len(vt) else None, uv_values=vt if vt is not None and len(vt) else None,
+        corner_normal=corners.vn if len(vn) else None, normal_values=vn if len(vn) else None,
+        text=text, v_lines=lines.line[lines.kind == _V], vn_lines=lines.line[lines.kind == _VN])
+    return arrays._replace(layout=layout)
 
 
 def _lines(tok: Tokens) -> _Lines:
@@ -217,12 +224,15 @@ def _corner_parts(tok: Tokens, token: NDArray[np.int64]) -> tuple[NDArray, NDArr
 
 
 def _assemble(tok: Tokens, lines: _Lines, corners: _Corners, v: NDArray, vt: NDArray | None,
-              vn: NDArray) -> MeshArrays:
-    """Split, number and triangulate the corners group by group, as trimesh does."""
+              vn: NDArray) -> tuple[MeshArrays, NDArray[np.int64], NDArray[np.int64]]:
+    """Split, number and triangulate the corners group by group, as trimesh does; also the loaded
+    vertex of each corner (in the file's order) and the ``v`` line of each loaded vertex."""
     group = _material_groups(tok, lines, corners.line)
     _, first_face = np.unique(group, return_index=True)
     order = group[np.sort(first_face)]
     parts: list[tuple[NDArray, NDArray, NDArray | None, NDArray | None]] = []
+    corner_vertex_all = np.empty(len(corners.v), dtype=np.int64)
+    vertex_of = []
     offset = 0
     for g in order[::-1]:  # trimesh makes one mesh per group, the last group first
         faces = group == g
@@ -232,6 +242,8 @@ def _assemble(tok: Tokens, lines: _Lines, corners: _Corners, v: NDArray, vt: NDA
         with_normals = bool((corners.vn[mine] >= 0).all())
         columns += [corners.vt[mine]] * with_uv + [corners.vn[mine]] * with_normals
         corner_vertex, picks = split_corners(*columns)
+        corner_vertex_all[mine] = corner_vertex + offset
+        vertex_of.append(picks[0])
         uniform = len(np.unique(corners.form[faces])) == 1
         triangles = triangulate(corner_vertex, corners.sizes[faces], by_kind=uniform)
         uv = vt[picks[1]] if with_uv and vt is not None else None
@@ -240,12 +252,13 @@ def _assemble(tok: Tokens, lines: _Lines, corners: _Corners, v: NDArray, vt: NDA
         offset += len(picks[0])
     uvs = [p[2] for p in parts]
     normals = [p[3] for p in parts]
-    return MeshArrays(
+    arrays = MeshArrays(
         np.concatenate([p[0] for p in parts]),
         np.concatenate([p[1] for p in parts]),
         None if any(u is None for u in uvs) else np.concatenate(uvs),
         None if any(n is None for n in normals) else np.concatenate(normals),
     )
+    return arrays, corner_vertex_all, np.concatenate(vertex_of).astype(np.int64)
 
 
 def _material_groups(tok: Tokens, lines: _Lines, face_line: NDArray) -> NDArray[np.int64]:
@@ -259,25 +272,73 @@ def _material_groups(tok: Tokens, lines: _Lines, face_line: NDArray) -> NDArray[
     return np.where(which >= 0, ids[np.maximum(which, 0)], 0)
 
 
+def face_text(sizes: NDArray, columns: list[NDArray], pattern: str) -> str:
+    """'f' lines of polygons: `sizes` (f,) corners per face, `columns` the 1-based indices per corner
+    (one (c,) array per number in `pattern`, e.g. "%d/%d/%d", "%d//%d" or "%d")."""
+    if len(sizes) == 0:
+        return ""
+    start = np.cumsum(sizes) - sizes
+    fmt = np.full(int(np.sum(sizes)), " " + pattern, dtype=object)
+    fmt[start] = "f " + pattern
+    fmt[start + sizes - 1] += "\n"
+    values = np.column_stack(columns).astype(np.int64).ravel().tolist()
+    return "".join(fmt.tolist()) % tuple(values)
+
+
 def _face_lines(mesh: Mesh) -> str:
-    """The 'f' lines, the same for every frame of a mesh: made once and kept on it."""
+    """The 'f' lines of a mesh written from its layout, the same for every frame: made once and kept
+    on it. Each corner's ``v`` is its position, ``vt`` its UV, ``vn`` its loaded vertex (the normals
+    are written one per loaded vertex, so hard edges stay hard)."""
     cached = getattr(mesh, "_proxygrid_obj_faces", None)
     if cached is None:
-        f = (mesh.faces + 1).astype(np.int64)
-        copies = 3 if mesh.uv is not None else 2
-        line = "f" + (" %d/%d/%d" if mesh.uv is not None else " %d//%d") * 3 + "\n"
-        cached = (line * len(f)) % tuple(np.repeat(f, copies, axis=1).ravel().tolist()) if len(f) else ""
+        layout = layout_of(mesh)
+        columns = [layout.corner_position + 1]
+        if layout.has_uv():
+            columns.append(layout.corner_uv + 1)
+        columns.append(layout.corner_vertex + 1)
+        pattern = "%d/%d/%d" if len(columns) == 3 else "%d//%d"
+        cached = face_text(layout.sizes, columns, pattern)
         object.__setattr__(mesh, "_proxygrid_obj_faces", cached)
     return cached
 
 
+def _template_lines(layout: FileLayout) -> NDArray:
+    """The file's lines as an object array, made once and kept on the layout."""
+    cached = getattr(layout, "_proxygrid_lines", None)
+    if cached is None:
+        cached = np.array(layout.text.split("\n"), dtype=object)
+        object.__setattr__(layout, "_proxygrid_lines", cached)
+    return cached
+
+
+def _rows(prefix: str, values: NDArray) -> list[str]:
+    return text_rows(prefix, np.asarray(values, dtype=np.float64)).split("\n")[:-1]
+
+
 def write_obj(fh: IO[bytes], mesh: Mesh, vertices: NDArray, normals: NDArray) -> None:
     """Write `mesh` as OBJ to `fh`, with positions `vertices` (n, 3) and vertex normals `normals`
-    (n, 3) in its vertex order, its UVs (if any) and its triangles."""
-    out = [f"# proxygrid: {len(vertices)} vertices, {len(mesh.faces)} triangles\n",
-           f"o {mesh.name}\n", text_rows("v ", np.asarray(vertices, dtype=np.float64))]
-    if mesh.uv is not None:
-        out.append(text_rows("vt ", mesh.uv))
+    (n, 3) in its loaded vertex order, in the file's own numbering (`proxygrid.layout`).
+
+    A mesh read from an OBJ file is written as that file with its ``v`` lines (all of them: a
+    position no face uses keeps its rest value) and ``vn`` lines (the new normals, one per ``vn``
+    line, the mean over the corners that use it) rewritten and every other line as it was: faces
+    with their corner counts and ``v/vt/vn`` indices, ``vt``, groups, materials, comments. Other
+    meshes are written from their layout: one ``v`` per position, ``vt`` per UV, ``vn`` per loaded
+    vertex and one ``f`` per face.
+    """
+    layout = layout_of(mesh)
+    positions = layout.file_positions(np.asarray(vertices, dtype=np.float64))
+    if layout.text is not None and layout.v_lines is not None:
+        lines = _template_lines(layout).copy()
+        lines[layout.v_lines] = _rows("v ", positions)
+        if layout.vn_lines is not None and len(layout.vn_lines) and layout.corner_normal is not None:
+            lines[layout.vn_lines] = _rows("vn ", layout.normals_per_index(np.asarray(normals)))
+        fh.write("\n".join(lines.tolist()).encode("utf-8"))
+        return
+    out = [f"# proxygrid: {len(positions)} vertices, {len(layout.sizes)} faces\n",
+           f"o {mesh.name}\n", text_rows("v ", positions)]
+    if layout.has_uv():
+        out.append(text_rows("vt ", np.asarray(layout.uv_values, dtype=np.float64)))
     out.append(text_rows("vn ", np.asarray(normals, dtype=np.float64)))
     out.append(_face_lines(mesh))
     fh.write("".join(out).encode("utf-8"))

@@ -42,6 +42,7 @@ from ._meshfile import (
     triangulate,
 )
 from ._validate import mesh_array, mesh_faces
+from .layout import FileLayout, layout_of
 
 if TYPE_CHECKING:
     from .mesh import Mesh
@@ -391,9 +392,15 @@ def _mesh(label: str, header: _Header, elements: dict[str, dict[str, _Column]]) 
     texcoord = face.get("texcoord")
     if texcoord is not None and len(strips):
         raise MeshError(f"{label}: the file has per-corner texcoords and triangle strips, which carry none")
+    all_sizes = np.concatenate([sizes, np.full(len(strips), 3, dtype=np.int64)]).astype(np.int64)
     if texcoord is None or texcoord.counts is None:
         uv = next((uv for names in _UV_NAMES if (uv := _scalars(vertex, names)) is not None), None)
-        return MeshArrays(vertices, faces, uv, normals)
+        at = np.concatenate([corners, strips.ravel()])
+        layout = FileLayout(vertices, np.arange(n, dtype=np.int64), all_sizes, at,
+                            corner_uv=None if uv is None else at, uv_values=uv,
+                            corner_normal=None if normals is None else at, normal_values=normals,
+                            uv_per_corner=False)
+        return MeshArrays(vertices, faces, uv, normals, layout)
     odd = np.flatnonzero(texcoord.counts != 2 * sizes)
     if len(odd):
         raise MeshError(f"{label}: face {odd[0]} has {sizes[odd[0]]} corners but {texcoord.counts[odd[0]]} "
@@ -407,11 +414,15 @@ def _mesh(label: str, header: _Header, elements: dict[str, dict[str, _Column]]) 
     digits = np.round(np.clip(corner_uv * 10**_UV_DIGITS - 1e-6, -9e18, 9e18)).astype(np.int64)
     _, first, uv_id = np.unique(digits[:, ::-1], axis=0, return_index=True, return_inverse=True)
     corner_vertex, (pick, pick_uv) = split_corners(corners, uv_id.reshape(-1))
+    uv = corner_uv[first][pick_uv].astype(np.float64)
+    layout = FileLayout(vertices, pick, all_sizes, corner_vertex, corner_uv=corner_vertex, uv_values=uv,
+                        corner_normal=None if normals is None else corners, normal_values=normals)
     return MeshArrays(
         vertices[pick],
         triangulate(corner_vertex, sizes, by_kind=True),
-        corner_uv[first][pick_uv].astype(np.float64),
+        uv,
         None if normals is None else normals[pick],
+        layout,
     )
 
 
@@ -445,12 +456,29 @@ def _scalars(columns: dict[str, _Column], names: tuple[str, ...]) -> NDArray[np.
     return np.column_stack([columns[k].values for k in names]).astype(np.float64)
 
 
-def write_ply(fh: IO[bytes], mesh: Mesh, vertices: NDArray, normals: NDArray, *, binary: bool) -> None:
-    """Write `mesh` as PLY to `fh` (binary little endian or ASCII), with positions `vertices` (n, 3)
-    and vertex normals `normals` (n, 3) in its vertex order: double x y z nx ny nz (s t) per vertex,
-    uchar/int triangle lists."""
-    columns = [vertices, normals] + ([mesh.uv] if mesh.uv is not None else [])
-    names = ["x", "y", "z", "nx", "ny", "nz"] + (["s", "t"] if mesh.uv is not None else [])
+def write_ply(fh: IO[bytes], mesh: Mesh, vertices: NDArray, normals: NDArray, *, binary: bool | None) -> None:
+    """Write `mesh` as PLY to `fh`, with positions `vertices` (n, 3) and vertex normals `normals`
+    (n, 3) in its loaded vertex order, in the file's own numbering (`proxygrid.layout`).
+
+    The vertex element has the file's positions in its order (double x y z nx ny nz, and s t when
+    the UVs are per position); the face element its faces as written (uchar/int lists, quads and
+    polygons kept), with a per-corner double ``texcoord`` list when the UVs are per corner.
+    ``binary=None`` writes binary little endian unless the faces mix corner counts: binary PLY
+    readers (trimesh's, ours) read a list with the length of its first row, so those are ASCII.
+    """
+    layout = layout_of(mesh)
+    positions = layout.file_positions(np.asarray(vertices, dtype=np.float64))
+    sizes = layout.sizes
+    uniform = len(sizes) == 0 or bool((sizes == sizes[0]).all())
+    binary = uniform if binary is None else binary
+    per_corner = layout.has_uv() and layout.uv_per_corner
+    columns = [positions, layout.position_normals(np.asarray(normals, dtype=np.float64))]
+    names = ["x", "y", "z", "nx", "ny", "nz"]
+    if mesh.uv is not None and not per_corner:
+        uv = np.zeros((len(positions), 2))
+        uv[layout.vertex_of] = mesh.uv
+        columns.append(uv)
+        names += ["s", "t"]
     table = np.column_stack(columns).astype(np.float64)
     header = [
         "ply",
@@ -458,17 +486,64 @@ def write_ply(fh: IO[bytes], mesh: Mesh, vertices: NDArray, normals: NDArray, *,
         f"comment proxygrid: {mesh.name}",
         f"element vertex {len(table)}",
         *[f"property double {name}" for name in names],
-        f"element face {len(mesh.faces)}",
+        f"element face {len(sizes)}",
         "property list uchar int vertex_indices",
+        *(["property list uchar double texcoord"] if per_corner else []),
         "end_header",
     ]
     fh.write(("\n".join(header) + "\n").encode("ascii"))
+    corners = layout.corner_position
+    texcoords = np.asarray(layout.uv_values, dtype=np.float64)[layout.corner_uv] if per_corner else None
     if binary:
         fh.write(table.astype("<f8").tobytes())
-        face_table = np.empty(len(mesh.faces), dtype=[("n", "u1"), ("i", "<i4", (3,))])
-        face_table["n"] = 3
-        face_table["i"] = mesh.faces
-        fh.write(face_table.tobytes())
+        fh.write(_binary_faces(sizes, corners, texcoords))
     else:
         fh.write(text_rows("", table).encode("ascii"))
-        fh.write(text_rows("3 ", mesh.faces, "%d").encode("ascii"))
+        fh.write(_ascii_faces(sizes, corners, texcoords).encode("ascii"))
+
+
+def _by_size(sizes: NDArray, corners: NDArray, texcoords: NDArray | None):
+    """For each distinct corner count k: (k, the faces that have it, their (f_k, k) corners and their
+    (f_k, 2k) texcoords or None); one pass per distinct count, not per face."""
+    start = np.cumsum(sizes) - sizes
+    for k in np.unique(sizes):
+        faces = np.flatnonzero(sizes == k)
+        at = start[faces][:, None] + np.arange(k)
+        yield int(k), faces, corners[at], None if texcoords is None else texcoords[at].reshape(len(faces), -1)
+
+
+def _binary_faces(sizes: NDArray, corners: NDArray, texcoords: NDArray | None) -> bytes:
+    """The face rows, binary little endian (faces of several corner counts each in their place)."""
+    if len(sizes) == 0:
+        return b""
+    width = 1 + 4 * sizes + (0 if texcoords is None else 1 + 16 * sizes)
+    offset = np.cumsum(width) - width
+    out = np.empty(int(width.sum()), dtype=np.uint8)
+    for k, faces, rows_corners, rows_tex in _by_size(sizes, corners, texcoords):
+        fields = [("n", "u1"), ("i", "<i4", (k,))]
+        if rows_tex is not None:
+            fields += [("tn", "u1"), ("t", "<f8", (2 * k,))]
+        rows = np.empty(len(faces), dtype=fields)
+        rows["n"] = k
+        rows["i"] = rows_corners
+        if rows_tex is not None:
+            rows["tn"] = 2 * k
+            rows["t"] = rows_tex
+        w = rows.dtype.itemsize
+        out[offset[faces][:, None] + np.arange(w)] = rows.view(np.uint8).reshape(len(faces), w)
+    return out.tobytes()
+
+
+def _ascii_faces(sizes: NDArray, corners: NDArray, texcoords: NDArray | None) -> str:
+    """The face rows as text, 'k i1 .. ik' (and '2k u1 v1 .. uk vk'), each face in its place."""
+    if len(sizes) == 0:
+        return ""
+    lines = np.empty(len(sizes), dtype=object)
+    for k, faces, rows_corners, rows_tex in _by_size(sizes, corners, texcoords):
+        text = text_rows(f"{k} ", rows_corners, "%d")
+        if rows_tex is not None:
+            tex = text_rows(f" {2 * k} ", rows_tex).split("\n")[:-1]
+            lines[faces] = np.array(text.split("\n")[:-1], dtype=object) + np.array(tex, dtype=object)
+        else:
+            lines[faces] = text.split("\n")[:-1]
+    return "\n".join(lines.tolist()) + "\n"

@@ -195,7 +195,23 @@ def test_welding_is_deterministic_and_numbers_by_first_copy():
 # ---------------------------------------------------------------------------------------------
 # round trips
 
-FORMATS = [(".obj", None), (".ply", "ascii"), (".ply", "binary")]
+FORMATS = [(".obj", None), (".ply", "ascii"), (".ply", None)]
+
+
+def same_in_file_order(back, mesh, new, exact):
+    """`back` (a written file, loaded) holds `new` in `mesh`'s own numbering: its positions, its faces
+    as written (corner counts and position indices) and its UVs per corner."""
+    compare = np.testing.assert_array_equal if exact else (
+        lambda a, b: np.testing.assert_allclose(a, b, rtol=0, atol=1e-6 * diagonal(b)))
+    assert back.layout.positions.shape == mesh.layout.positions.shape
+    compare(back.file_vertices(), mesh.file_vertices(new))
+    np.testing.assert_array_equal(back.layout.sizes, mesh.layout.sizes)
+    np.testing.assert_array_equal(back.layout.corner_position, mesh.layout.corner_position)
+    if mesh.uv is None:
+        assert back.uv is None
+    else:
+        np.testing.assert_allclose(back.uv[back.layout.corner_vertex], mesh.uv[mesh.layout.corner_vertex],
+                                   rtol=0, atol=1e-12)
 
 
 @pytest.mark.parametrize("name", ["spot.obj", "suzanne.obj", "teapot.obj"])
@@ -206,29 +222,29 @@ def test_round_trip(tmp_path, name, suffix, encoding):
     out = save_mesh(tmp_path / f"out{suffix}", mesh, new, encoding=encoding)
     assert out == tmp_path / f"out{suffix}"
     back = load_mesh(out)
-    assert back.vertices.shape == mesh.vertices.shape
-    if encoding == "binary":
-        np.testing.assert_array_equal(back.vertices, new)
-    else:
-        assert np.abs(back.vertices - new).max() <= 1e-6 * diagonal(new)
+    same_in_file_order(back, mesh, new, exact=True)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [f"out{suffix}"]
+    if suffix == ".ply":
+        # one normal per position: the new shape's, unit length
+        np.testing.assert_allclose(back.layout.normal_values,
+                                   mesh.layout.position_normals(mesh.compute_normals(new)), atol=1e-12)
+        return
+    # an OBJ written over its own text reloads in the same loaded order
+    np.testing.assert_array_equal(back.vertices, new)
     np.testing.assert_array_equal(back.faces, mesh.faces)
     np.testing.assert_array_equal(back.weld_index, mesh.weld_index)
-    if mesh.uv is None:
-        assert back.uv is None
+    if mesh.normals is None:  # its faces as written: without vn indices, no normals
+        assert back.normals is None
     else:
-        np.testing.assert_allclose(back.uv, mesh.uv, rtol=0, atol=1e-12)
-    # the normals written are those of the new shape, unit length
-    np.testing.assert_allclose(back.normals, mesh.compute_normals(new), atol=1e-12)
-    np.testing.assert_allclose(np.linalg.norm(back.normals, axis=1), 1.0, atol=1e-12)
-    assert sorted(p.name for p in tmp_path.iterdir()) == [f"out{suffix}"]
+        np.testing.assert_allclose(np.linalg.norm(back.normals, axis=1), 1.0, atol=1e-12)
 
 
 def test_round_trip_bunny_binary_ply(tmp_path):
     mesh = real("stanford-bunny.obj")
     new = moved(mesh, seed=3)
     back = load_mesh(save_mesh(tmp_path / "bunny.ply", mesh, new))
-    np.testing.assert_array_equal(back.vertices, new)
-    np.testing.assert_array_equal(back.faces, mesh.faces)
+    assert b"binary_little_endian" in (tmp_path / "bunny.ply").read_bytes()[:100]
+    same_in_file_order(back, mesh, new, exact=True)
 
 
 def test_ascii_writes_are_exact_too(tmp_path):
@@ -237,8 +253,7 @@ def test_ascii_writes_are_exact_too(tmp_path):
     new = moved(mesh, seed=5)
     for suffix, encoding in FORMATS[:2]:
         back = load_mesh(save_mesh(tmp_path / f"a{suffix}", mesh, new, encoding=encoding))
-        np.testing.assert_array_equal(back.vertices, new)
-        np.testing.assert_array_equal(back.uv, mesh.uv)
+        same_in_file_order(back, mesh, new, exact=True)
 
 
 def test_save_without_vertices_writes_the_mesh_as_loaded(tmp_path):
@@ -456,7 +471,8 @@ def test_bad_file_raises_mesh_error_naming_it(tmp_path, name):
 
 
 def _binary_ply(tmp_path: Path) -> tuple[Path, bytes]:
-    mesh = real("suzanne.obj")
+    loaded = real("suzanne.obj")
+    mesh = load_mesh((loaded.vertices, loaded.faces))  # its triangles: one list length in binary
     path = save_mesh(tmp_path / "whole.ply", mesh, encoding="binary")
     return path, path.read_bytes()
 

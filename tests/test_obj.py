@@ -160,7 +160,7 @@ def test_write_obj_is_exact_and_keeps_the_order():
     fh = io.BytesIO()
     write_obj(fh, mesh, v, mesh.compute_normals())
     text = fh.getvalue().decode()
-    assert text.splitlines()[:5] == ["# proxygrid: 3 vertices, 1 triangles", "o tri", "v 0.1 0.3333333333333333 2.0",
+    assert text.splitlines()[:5] == ["# proxygrid: 3 vertices, 1 faces", "o tri", "v 0.1 0.3333333333333333 2.0",
                                      "v 1e-300 -0.0 7.0", "v 3.141592653589793 1e+22 -5e-324"]
     assert text.endswith("f 1/1/1 2/2/2 3/3/3\n")
     back = read(fh.getvalue())
