@@ -157,3 +157,47 @@ REGIONS: dict[str, Region] = _by_name(
            summary="the thesis's square around the force on the projection"),
 )
 DEFAULT_REGION: RegionName = "sphere"
+
+
+# --------------------------------------------------------------------------- output formats
+
+
+@dataclass(frozen=True)
+class OutputFormat:
+    """A file format frames are written in (``--format``, ``[output] format``, `write_frames`)."""
+
+    name: str
+    #: The suffix of its files (of the cache file for a cache).
+    suffix: str
+    #: One file per frame (DIR/<mesh>.0001<suffix>, ...); otherwise one cache file DIR/<mesh><suffix>.
+    sequence: bool
+    #: "module:class" of its `proxygrid.frame_writers.FrameWriter`, resolved when first used.
+    writer: str
+    #: The module it needs that is not a dependency, and the extra that installs it (None: none).
+    needs: tuple[str, str] | None
+    summary: str
+    #: A cache file may also end in this suffix, for its text form (USD's .usda).
+    text_suffix: str | None = None
+    #: A rest mesh DIR/<mesh>.obj is written next to the cache (the mesh a point cache applies to).
+    rest_mesh: bool = False
+
+    def writer_class(self) -> Any:
+        module, _, name = self.writer.partition(":")
+        return getattr(importlib.import_module(module), name)
+
+
+OUTPUT_FORMATS: dict[str, OutputFormat] = _by_name(
+    OutputFormat("obj", ".obj", sequence=True, writer="proxygrid.frame_writers:MeshSequence", needs=None,
+                 summary="one OBJ file per frame, in the input's own numbering (the default)"),
+    OutputFormat("ply", ".ply", sequence=True, writer="proxygrid.frame_writers:MeshSequence", needs=None,
+                 summary="one PLY file per frame, in the input's own numbering"),
+    OutputFormat("usd", ".usd", sequence=False, writer="proxygrid.usd:UsdCache", needs=("pxr", "usd"),
+                 summary="one USD file (DIR/<mesh>.usd): the rest topology, UVs and time-sampled points",
+                 text_suffix=".usda"),
+    OutputFormat("pc2", ".pc2", sequence=False, writer="proxygrid.pc2:Pc2Cache", needs=None,
+                 summary="a POINTCACHE2 point cache DIR/<mesh>.pc2 plus the rest mesh DIR/<mesh>.obj",
+                 rest_mesh=True),
+)
+DEFAULT_OUTPUT_FORMAT = "obj"
+#: The rest mesh a point cache applies to is written in this format.
+REST_MESH_FORMAT = "obj"

@@ -34,7 +34,7 @@ options and where the frames go::
     resolution = 33
 
     [output]
-    format = "obj"
+    format = "obj"                         # obj | ply (one file per frame), usd | pc2 (one cache)
 
 Every error is a `SceneError` whose one-line message starts with the file's name and names the key:
 ``scene.toml: force[1].magnitude: expected a number, got 'big'``. ``force[k]`` is the k-th
@@ -50,18 +50,18 @@ import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 from . import _validate
 from ._errors import ProxygridError, SceneError
-from .mesh import MESH_SUFFIXES
 from .model import MATERIAL_FIELDS, Force, Material
-from .registry import DEFAULT_FORCE_KIND, DEFAULT_REGION, FORCE_KINDS, REGIONS, kinds_with, projection_names
+from .registry import (DEFAULT_FORCE_KIND, DEFAULT_OUTPUT_FORMAT, DEFAULT_REGION, FORCE_KINDS, OUTPUT_FORMATS, REGIONS,
+                       kinds_with, projection_names)
 
 __all__ = ["FORMATS", "Output", "SceneFile", "SceneSpec", "load_scene", "read_scene_file"]
 
-#: Output file formats, as written by `save_mesh`.
-FORMATS = tuple(suffix.lstrip(".") for suffix in MESH_SUFFIXES)
+#: Output file formats (`proxygrid.registry.OUTPUT_FORMATS`), the default first.
+FORMATS = tuple(OUTPUT_FORMATS)
 
 TOP_KEYS = ("mesh", "frames", "fps", "dt", "start_frame", "scheme", "material", "force", "grid", "output", "render")
 FORCE_KEYS = ("center", "direction", "magnitude", "force_radius", "deform_radius", "kind", "end")
@@ -82,7 +82,7 @@ class Output:
     """Where frames go: a directory (None: not set in the file) and a file format."""
 
     dir: Path | None = None
-    format: Literal["obj", "ply"] = "obj"
+    format: str = DEFAULT_OUTPUT_FORMAT
 
 
 @dataclass(frozen=True)
@@ -446,7 +446,7 @@ class _Reader:
             if not name.strip():
                 raise self.fail("output.dir", "is empty")
             out_dir = self.folder / Path(name).expanduser()
-        fmt = self.string("output.format", table.get("format", "obj")).lower()
+        fmt = self.string("output.format", table.get("format", DEFAULT_OUTPUT_FORMAT)).lower()
         if fmt not in FORMATS:
             raise self.fail("output.format", f"expected one of {', '.join(FORMATS)}, got {table['format']!r}")
         return Output(out_dir, fmt)  # type: ignore[arg-type]
