@@ -2,7 +2,7 @@
 
 ::
 
-    proxygrid run SCENE.toml [--out DIR] [--frames A:B] [--format obj|ply] [--json FILE] [--overwrite]
+    proxygrid run SCENE.toml [--out DIR] [--frames A:B] [--format obj|ply|usd|pc2] [--json FILE|-] [--overwrite]
     proxygrid deform MESH --center X,Y,Z --direction X,Y,Z --magnitude M --force-radius r
                           --deform-radius R [--kind sphere|line|radial] [--end X,Y,Z]
                           [--frames A:B | --static] --out DIR [material and scene options]
@@ -50,6 +50,8 @@ from .cli_options import (
 )
 from .registry import (
     DEFAULT_FORCE_KIND,
+    DEFAULT_OUTPUT_FORMAT,
+    OUTPUT_FORMATS,
     DEFAULT_PROJECTION,
     DEFAULT_REGION,
     FORCE_KINDS,
@@ -90,10 +92,13 @@ def _choices_help(entries: dict, names: Sequence[str], default: str) -> str:
 def _output_options(parser: argparse.ArgumentParser, *, out_help: str) -> None:
     group = parser.add_argument_group("output")
     group.add_argument("--out", type=Path, metavar="DIR", help=out_help)
-    group.add_argument("--format", choices=FORMATS, help=f"file format of the frames (default {FORMATS[0]})")
-    group.add_argument("--json", type=Path, metavar="FILE", help="write the per-frame stats and the summary as JSON")
+    group.add_argument("--format", choices=FORMATS, help="how the frames are written - " + _choices_help(
+        OUTPUT_FORMATS, FORMATS, DEFAULT_OUTPUT_FORMAT))
+    group.add_argument("--json", type=Path, metavar="FILE",
+                       help="write the per-frame stats and the summary as JSON (- : to stdout)")
     group.add_argument("--overwrite", action="store_true", help="replace existing frame files (and FILE)")
-    group.add_argument("-q", "--quiet", action="store_true", help="no progress bar and no summary")
+    group.add_argument("-q", "--quiet", action="store_true",
+                       help="no progress (bar on a terminal, lines otherwise) and no summary")
 
 
 def _render_options(parser: argparse.ArgumentParser, *, demo: bool = False) -> None:

@@ -6,6 +6,7 @@ Force kinds and regions, and what each needs, are read from `proxygrid.registry`
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -13,7 +14,7 @@ from ._errors import ProxygridError
 from ._validate import first_unfit_force
 from .cli_job import Job, execute
 from .cli_options import EXIT_OK, CommandError, as_flags, one_flag, or_list
-from .registry import DEFAULT_FORCE_KIND, DEFAULT_REGION, FORCE_KINDS, REGIONS, kinds_with
+from .registry import DEFAULT_FORCE_KIND, DEFAULT_OUTPUT_FORMAT, DEFAULT_REGION, FORCE_KINDS, REGIONS, kinds_with
 
 #: Where ``proxygrid demo`` finds its scene: the project's data/ folder (an editable install).
 DEMO_SCENE = Path(__file__).resolve().parents[1] / "data" / "demo.toml"
@@ -49,7 +50,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         args.out = DEMO_OUT
     status = cmd_run(args)
     if status == EXIT_OK and not args.quiet:
-        print(f"demo frames are in {args.out.resolve()}")
+        print(f"demo frames are in {args.out.resolve()}", file=sys.stderr if str(args.json) == "-" else sys.stdout)
     return status
 
 
@@ -108,7 +109,7 @@ def cmd_deform(args: argparse.Namespace) -> int:
     start = options.get("start_frame", 1)
     return execute(Job(
         build=build, mesh=mesh, frames=args.frames, static_frame=start, out=args.out,
-        format=args.format or "obj", json=args.json, overwrite=args.overwrite, quiet=args.quiet,
+        format=args.format or DEFAULT_OUTPUT_FORMAT, json=args.json, overwrite=args.overwrite, quiet=args.quiet,
         command="deform", render=_render_request(args, {}), movie=args.movie))
 
 

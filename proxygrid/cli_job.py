@@ -1,13 +1,17 @@
 """Running a command's job: check the outputs, compute and write the frames, report.
 
 Frames go to ``DIR/<mesh name>.0001.obj`` (the frame number zero-padded to 4 digits), a static
-deformation to ``DIR/<mesh name>.static.obj``; each file is written atomically. An interrupted run
-keeps the frames already written and leaves no partial file. Each distinct `ProxygridWarning` of
+deformation to ``DIR/<mesh name>.static.obj``, or into one cache (``--format usd|pc2``,
+`proxygrid.frame_writers`); each file is written atomically, in the input's own numbering. Every
+output (frames, cache, images, movie, JSON) is checked before anything is computed. An interrupted
+run keeps the frames already written (a cache is not written) and leaves no partial file.
+``--json -`` writes the JSON to stdout, and then the summary goes to stderr. Each distinct `ProxygridWarning` of
 the run is one line on stderr, ``proxygrid: warning: ...``, and the run still exits 0.
 """
 
 from __future__ import annotations
 
+import os
 import sys
 import tempfile
 import time
@@ -17,10 +21,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ._errors import ProxygridWarning
+from ._atomic import real_target, writes_in_place
+from ._errors import ProxygridError, ProxygridWarning
 from .cli_options import EXIT_INTERRUPTED, EXIT_OK, PROG, CommandError
 from .cli_render import HeldFrames, check_movie_tools, checked_options, render_held
 from .cli_report import frame_record, progress, run_record, summary_text, write_json
+from .frame_writers import frame_path, open_writer, output_format, output_targets
 
 
 @dataclass
@@ -42,10 +48,8 @@ class Job:
     movie: Path | None = None
 
 
-def frame_path(out: Path, name: str, frame: int | None, fmt: str) -> Path:
-    """DIR/<name>.0001.<fmt> for a frame, DIR/<name>.static.<fmt> for the static deformation."""
-    tag = "static" if frame is None else f"{frame:04d}"
-    return out / f"{name}.{tag}.{fmt}"
+#: ``--json -``: the JSON goes to stdout.
+STDOUT = Path("-")
 
 
 def _prepare_out(job: Job, targets: list[Path]) -> None:
@@ -57,17 +61,17 @@ def _prepare_out(job: Job, targets: list[Path]) -> None:
     for target in targets:
         if target.resolve() == source:
             raise CommandError(f"{target}: is the input mesh; it is never written (choose another --out)")
+    json = job.json if job.json != STDOUT else None
     if not job.overwrite:
-        existing = next((t for t in [*targets, job.json] if t is not None and t.exists()), None)
-        if existing is not None:
-            more = sum(t.exists() for t in targets) - (existing in targets)
+        replaced = [t for t in [*targets, json] if t is not None and t.exists() and not writes_in_place(t)]
+        if replaced:
+            existing = replaced[0]
+            more = sum(t in targets for t in replaced) - (existing in targets)
             also = f" (and {more} more frame files)" if more > 0 else ""
             raise CommandError(f"{existing}: exists{also}; pass --overwrite to replace")
-    if job.json is not None:
-        if job.json.is_dir():
-            raise CommandError(f"{job.json}: is a folder (--json names a file)")
-        if not job.json.parent.is_dir():
-            raise CommandError(f"{job.json}: the folder {job.json.parent} does not exist")
+    for target, what in [(json, "--json names a file"), *((t, "an output file") for t in targets)]:
+        if target is not None:
+            _check_file_target(target, what, out)
     try:
         out.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryFile(dir=out):
@@ -76,13 +80,40 @@ def _prepare_out(job: Job, targets: list[Path]) -> None:
         raise CommandError(f"{out}: cannot write there: {err.strerror or err}") from None
 
 
+def _check_file_target(target: Path, what: str, out: Path) -> None:
+    """A file target that cannot be written is said before any work (through its symlinks)."""
+    if writes_in_place(target):
+        if not os.access(target, os.W_OK):
+            raise CommandError(f"{target}: cannot write there: permission denied")
+        return
+    real = real_target(target)
+    if real.is_dir():
+        raise CommandError(f"{target}: is a folder ({what})")
+    folder = real.parent
+    if folder.exists() and not folder.is_dir():
+        raise CommandError(f"{target}: {folder} is not a folder")
+    if not folder.is_dir():
+        if folder.resolve() != out.resolve():
+            raise CommandError(f"{target}: the folder {folder} does not exist")
+        return  # the output folder, made next
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as err:
+        raise CommandError(f"{target}: cannot write there: {err.strerror or err}") from None
+
+
 def execute(job: Job) -> int:
     """Check the outputs, then compute, write and report the job's frames; the exit status."""
     name = job.mesh.stem
     numbers: list[int | None] = (
         [None] if job.frames is None else list(range(job.frames[0], job.frames[1] + 1))
     )
-    targets = [frame_path(job.out, name, n, job.format) for n in numbers]
+    try:
+        output_format(job.format, "--format")
+    except ProxygridError as err:
+        raise CommandError(str(err)) from None
+    targets = output_targets(job.out, name, numbers, job.format)
     images = [frame_path(job.out, name, n, "png") for n in numbers] if job.render is not None else []
     if job.movie is not None:
         if job.frames is None:
@@ -91,7 +122,7 @@ def execute(job: Job) -> int:
     created = not job.out.exists()
     _prepare_out(job, [*targets, *images, *([job.movie] if job.movie is not None else [])])
     try:
-        return _execute_in(job, name, targets, images)
+        return _execute_in(job, name, len(numbers), images)
     except BaseException:
         # a run that fails before writing anything leaves no new, empty folder behind
         if created and job.out.is_dir() and not any(job.out.iterdir()):
@@ -106,32 +137,42 @@ def _frames(scene: Any, job: Job) -> Iterator[Any]:
         yield from scene.frames(*job.frames)
 
 
-def _write_frames(job: Job, scene: Any, name: str, targets: list[Path], held: HeldFrames | None) -> Any:
-    """Compute and write the frames; (their records, seconds writing), or None when interrupted."""
-    from .mesh import save_mesh
-
+def _write_frames(job: Job, scene: Any, name: str, count: int, held: HeldFrames | None) -> Any:
+    """Compute and write the frames; (their records, seconds writing, files), or None when interrupted."""
     records: list[dict[str, Any]] = []
     writing = 0.0
-    bar = progress(len(targets), job.quiet, name)
+    writer = open_writer(job.out, scene.mesh, job.format, fps=scene.fps, static=job.frames is None, name=name)
+    bar = progress(count, job.quiet, name)
     try:
-        for frame, target in zip(_frames(scene, job), targets, strict=True):
+        for frame in _frames(scene, job):
             started = time.perf_counter()
-            save_mesh(target, scene.mesh, frame.vertices)
+            target = writer.add(frame.number, frame.vertices)
             writing += time.perf_counter() - started
             records.append({"number": frame.number, "file": str(target), "stats": frame_record(frame.stats)})
             if held is not None:
                 held.add(frame)
             if bar is not None:
                 bar.update()
+        started = time.perf_counter()
+        files = writer.close()
+        writing += time.perf_counter() - started
     except KeyboardInterrupt:
+        writer.abort()
         if bar is not None:
             bar.close()
+        if not writer.entry.sequence:
+            print(f"{PROG}: interrupted after {len(records)} of {count} frames; the cache was not written",
+                  file=sys.stderr)
+            return None
         last = f", the last {records[-1]['file']}" if records else ""
-        print(f"{PROG}: interrupted; {len(records)} of {len(targets)} frames written{last}", file=sys.stderr)
+        print(f"{PROG}: interrupted; {len(records)} of {count} frames written{last}", file=sys.stderr)
         return None
+    except BaseException:
+        writer.abort()
+        raise
     if bar is not None:
         bar.close()
-    return records, writing
+    return records, writing, files
 
 
 def _say_warnings(caught: list[warnings.WarningMessage]) -> None:
@@ -146,7 +187,7 @@ def _say_warnings(caught: list[warnings.WarningMessage]) -> None:
             print(f"{PROG}: warning: {w.message}", file=sys.stderr)
 
 
-def _execute_in(job: Job, name: str, targets: list[Path], images: list[Path]) -> int:
+def _execute_in(job: Job, name: str, count: int, images: list[Path]) -> int:
     if job.render is not None:
         job.render = checked_options(job.render)
     wall = time.perf_counter()
@@ -154,11 +195,11 @@ def _execute_in(job: Job, name: str, targets: list[Path], images: list[Path]) ->
         warnings.simplefilter("always", ProxygridWarning)
         scene = job.build()
         held = HeldFrames(scene.mesh.vertices, "grid" in job.render.overlays) if job.render is not None else None
-        written = _write_frames(job, scene, name, targets, held)
+        written = _write_frames(job, scene, name, count, held)
     _say_warnings(caught)
     if written is None:
         return EXIT_INTERRUPTED
-    records, writing = written
+    records, writing, files = written
     rendered = None
     if held is not None:
         rendered = render_held(job, scene, held, images, records)
@@ -181,5 +222,6 @@ def _execute_in(job: Job, name: str, targets: list[Path], images: list[Path]) ->
             "summary": summary,
         })
     if not job.quiet:
-        print(summary_text(job.out, targets, summary))
+        print(summary_text(job.out, files, summary, frames=count, images=images),
+              file=sys.stderr if job.json == STDOUT else sys.stdout)
     return EXIT_OK

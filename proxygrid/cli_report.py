@@ -98,10 +98,18 @@ def _files_of(targets: list[Path], suffix: str) -> str:
     return names[0] if len(names) == 1 else f"{names[0]} ... {names[-1]}"
 
 
-def summary_text(out: Path, targets: list[Path], summary: dict[str, Any]) -> str:
-    """The lines printed after a run: files, frames skipped, counts, images, seconds by stage."""
-    files = targets[0].name if len(targets) == 1 else f"{targets[0].name} ... {targets[-1].name}"
-    count = len(targets)
+def summary_text(out: Path, targets: list[Path], summary: dict[str, Any], *, frames: int | None = None,
+                 images: list[Path] | None = None) -> str:
+    """The lines printed after a run: files, frames skipped, counts, images, seconds by stage.
+
+    `targets` are the files written (one per frame, or a cache), `frames` the frames they hold
+    (default: one per file), `images` the images' files.
+    """
+    if len(targets) == 1 or frames is None or frames == len(targets):
+        files = targets[0].name if len(targets) == 1 else f"{targets[0].name} ... {targets[-1].name}"
+    else:
+        files = ", ".join(t.name for t in targets)
+    count = len(targets) if frames is None else frames
     lines = [f"wrote {count} {'frame' if count == 1 else 'frames'} to {out}{os.sep} ({files})"]
     skipped = summary.get("skipped") or {}
     n_skipped = sum(int(v) for v in skipped.values()) if isinstance(skipped, dict) else int(skipped or 0)
@@ -113,7 +121,8 @@ def summary_text(out: Path, targets: list[Path], summary: dict[str, Any]) -> str
     render = summary.get("render")
     if render is not None:
         movie = f"; movie {render['movie']}" if render["movie"] else ""
-        lines.append(f"  images {render['images']} ({_files_of(targets, 'png')}): {render['rendered']} rendered, "
+        shown = _files_of(images or targets, "png")
+        lines.append(f"  images {render['images']} ({shown}): {render['rendered']} rendered, "
                      f"{render['copied']} copied (unchanged){movie}")
     stages = ", ".join(f"{k} {float(v):.2f}" for k, v in summary["time"].items())
     lines.append(f"  time {summary['wall']:.2f} s: {stages}")
@@ -130,10 +139,14 @@ def _plain(value: Any) -> Any:
 
 
 def write_json(path: Path, report: dict[str, Any]) -> None:
-    """Write ``report`` to ``path`` atomically, as indented JSON."""
+    """Write ``report`` to ``path`` atomically, as indented JSON (``-``: to stdout)."""
     from ._atomic import write_atomic as _write_atomic
 
     text = json.dumps(report, indent=2, default=_plain, allow_nan=False) + "\n"
+    if str(path) == "-":  # --json -: stdout
+        sys.stdout.write(text)
+        sys.stdout.flush()
+        return
     try:
         _write_atomic(path, lambda fh: fh.write(text.encode("utf-8")))
     except OSError as err:

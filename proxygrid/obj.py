@@ -87,9 +87,10 @@ def read_obj(label: str, data: bytes) -> MeshArrays:
     v, vt, vn = _vertex_lines(label, tok, lines)
     corners = _corners(label, tok, lines, len(v))
     arrays, corner_vertex, vertex_of = _assemble(tok, lines, corners, v, vt, vn)
+    with_vt = vt is not None and len(vt) > 0
     layout = FileLayout(
         positions=v, vertex_of=vertex_of, sizes=corners.sizes, corner_vertex=corner_vertex,
-        corner_uv=corners.vt if vt is not None and len(vt) else None, uv_values=vt if vt is not None and len(vt) else None,
+        corner_uv=corners.vt if with_vt else None, uv_values=vt if with_vt else None,
         corner_normal=corners.vn if len(vn) else None, normal_values=vn if len(vn) else None,
         text=text, v_lines=lines.line[lines.kind == _V], vn_lines=lines.line[lines.kind == _VN])
     return arrays._replace(layout=layout)

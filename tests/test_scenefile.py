@@ -212,7 +212,7 @@ def test_unknown_keys_name_the_nearest_valid_key(scene_dir, text, expected):
     ("grid = 3", "grid: expected a table [grid], got 3"),
     ("[grid]\nresolution = 33.0", "grid.resolution: expected an integer, got 33.0 (write 33)"),
     ("[grid]\nu_axis = [1, 0]", "grid.u_axis: expected a 3-vector [x, y, z], got 2 values"),
-    ('[output]\nformat = "stl"', "output.format: expected one of obj, ply, got 'stl'"),
+    ('[output]\nformat = "stl"', "output.format: expected one of obj, ply, usd, pc2, got 'stl'"),
     ("[output]\ndir = 3", "output.dir: expected a string, got 3"),
 ])
 def test_wrong_types_and_values_name_the_field(scene_dir, text, expected):
