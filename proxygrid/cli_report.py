@@ -9,16 +9,19 @@ from __future__ import annotations
 import json
 import os
 import sys
+import time
 from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
 from ._warn import key_of
-from .cli_options import CommandError
+from .cli_options import PROG, CommandError
 from .stats import FrameStats, RunSummary
 
 #: Runs of at least this many frames show a progress bar (on a terminal, without --quiet).
 PROGRESS_MIN_FRAMES = 5
+#: Progress lines (stderr not a terminal) come at most this often, in seconds.
+PROGRESS_LINE_SECONDS = 1.0
 #: The keys of a frame's stats and of a run's summary, in the order they are reported.
 FRAME_KEYS = tuple(f.name for f in fields(FrameStats))
 SUMMARY_KEYS = tuple(f.name for f in fields(RunSummary))
@@ -27,13 +30,48 @@ COUNTS = ("solves", "factorizations", "substeps")
 
 
 def progress(total: int, quiet: bool, desc: str) -> Any:
-    """A tqdm bar on stderr, or None (quiet, few frames, or not a terminal)."""
-    enabled = not quiet and total >= PROGRESS_MIN_FRAMES and sys.stderr.isatty()
-    if not enabled:
+    """A tqdm bar on a terminal's stderr, plain `ProgressLines` on any other stderr (a farm's log, a
+    pipe), or None (quiet, or too few frames)."""
+    if quiet or total < 2:
+        return None
+    if not sys.stderr.isatty():
+        return ProgressLines(total, desc)
+    if total < PROGRESS_MIN_FRAMES:
         return None
     from tqdm import tqdm
 
     return tqdm(total=total, unit="frame", desc=desc, file=sys.stderr, dynamic_ncols=True, leave=False)
+
+
+class ProgressLines:
+    """Progress as plain lines on stderr, for a stderr that is not a terminal:
+    ``proxygrid: spot: frame 12 of 40 (30 %), elapsed 3.1 s, about 7.2 s left``.
+
+    A line for the first frame, then at most one every PROGRESS_LINE_SECONDS, and one for the last;
+    between, a line as soon as that time has passed, so a run whose tenth of the frames takes
+    longer than that gets a line at least every 10 % of them.
+    """
+
+    def __init__(self, total: int, desc: str, clock: Any = time.monotonic) -> None:
+        self.total, self.desc, self.clock = total, desc, clock
+        self.done = 0
+        self.started = clock()
+        self.last: float | None = None
+
+    def update(self, n: int = 1) -> None:
+        self.done += n
+        now = self.clock()
+        final = self.done >= self.total
+        if self.last is not None and not final and now - self.last < PROGRESS_LINE_SECONDS:
+            return
+        self.last = now
+        elapsed = now - self.started
+        left = elapsed / self.done * (self.total - self.done)
+        print(f"{PROG}: {self.desc}: frame {self.done} of {self.total} ({100 * self.done // self.total} %), "
+              f"elapsed {elapsed:.1f} s, about {left:.1f} s left", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        pass
 
 
 def record(stats: Any, keys: tuple[str, ...]) -> dict[str, Any]:
