@@ -54,6 +54,8 @@ def writes_in_place(target: Path) -> bool:
         mode = os.stat(target).st_mode
     except OSError:
         return False
+    if stat.S_ISDIR(mode):
+        return False
     return not stat.S_ISREG(mode) or _stream_of(target) is not None
 
 
