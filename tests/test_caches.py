@@ -51,7 +51,8 @@ def test_usd_points_at_every_frame_equal_the_obj_frames(runs):
     np.testing.assert_array_equal(np.array(geom.GetFaceVertexIndicesAttr().Get()), layout.corner_position)
     st = UsdGeom.PrimvarsAPI(geom).GetPrimvar("st")
     assert st and st.GetInterpolation() == UsdGeom.Tokens.faceVarying
-    np.testing.assert_array_equal(np.array(st.ComputeFlattened()), layout.uv_values[layout.corner_uv].astype(np.float32))
+    per_corner = layout.uv_values[layout.corner_uv].astype(np.float32)
+    np.testing.assert_array_equal(np.array(st.ComputeFlattened()), per_corner)
 
 
 def read_pc2(path: Path) -> tuple[float, float, np.ndarray]:

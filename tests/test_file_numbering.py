@@ -20,7 +20,10 @@ FLAGS = ["--center", "0,0,0", "--direction", "0,0,-1", "--magnitude", "50", "--f
 
 
 def flags_of(force: dict) -> list[str]:
-    return [f"--{k.replace('_', '-')}=" + (','.join(map(repr, v)) if isinstance(v, list) else repr(v)) for k, v in force.items()]
+    def value(v):
+        return ",".join(map(repr, v)) if isinstance(v, list) else repr(v)
+
+    return [f"--{k.replace('_', '-')}=" + value(v) for k, v in force.items()]
 
 
 def run_cli(mesh: Path, out: Path, fmt: str, force: dict = FORCE) -> None:
