@@ -402,7 +402,8 @@ def test_a_file_size_limit_mid_run_in_a_real_process(tmp_path, sheet, capsys):
     out = tmp_path / "out"
     before = digest(sheet)
     result = subprocess.run(
-        [sys.executable, "-m", "proxygrid", "deform", str(sheet), *FORCE, "--frames", "1:4", "--out", str(out), "--quiet"],
+        [sys.executable, "-m", "proxygrid", "deform", str(sheet), *FORCE, "--frames", "1:4", "--out", str(out),
+         "--quiet"],
         capture_output=True, text=True, timeout=120, cwd=ROOT, preexec_fn=_limit_file_size((rest + moved) // 2))
     assert result.returncode == 2, result.stderr
     assert "Traceback" not in result.stderr
