@@ -16,8 +16,10 @@ welded view : the physics runs on the mesh welded by position. ``weld_index`` (n
     dropped (``welded_face_index`` says which faces they are); ``Mesh.unweld`` brings welded values back
     to the loaded vertices.
 
-Writing keeps the loaded vertex count and order, the faces and the UVs, and recomputes vertex normals
-for the new shape. Importing this module imports numpy and scipy only: trimesh is imported when a
+Writing carries the input file's own numbering (``Mesh.layout``, `proxygrid.layout`): its positions
+(OBJ ``v`` lines, unused ones at rest; the PLY vertex element), its faces as written (quads and polygons
+kept, ``vt``/``vn`` per corner) and its UVs, with vertex normals recomputed for the new shape; a mesh
+made from arrays is written in its loaded order. Importing this module imports numpy and scipy only: trimesh is imported when a
 trimesh object is passed in, pyvista only when a pyvista object is.
 """
 
@@ -464,8 +466,10 @@ def save_mesh(
     -----
     Vertex normals are recomputed for the new shape (`Mesh.compute_normals`). The file is written
     to a temporary file in the same directory and moved over `path` with os.replace; the temporary
-    file is removed if anything fails. OBJ readers drop vertices no face uses, so a mesh with such
-    vertices reloads from OBJ with fewer vertices (PLY keeps them).
+    file is removed if anything fails; a symlink is written through, a device or FIFO in place. A
+    mesh read from a file is written in that file's own numbering (`proxygrid.layout`): an OBJ
+    source's text with its ``v`` and ``vn`` lines rewritten, a PLY with its vertex element and
+    polygons; `vertices` is still given in the loaded order.
     """
     target = Path(path)
     label = str(target)
