@@ -16,11 +16,12 @@ welded view : the physics runs on the mesh welded by position. ``weld_index`` (n
     dropped (``welded_face_index`` says which faces they are); ``Mesh.unweld`` brings welded values back
     to the loaded vertices.
 
-Writing carries the input file's own numbering (``Mesh.layout``, `proxygrid.layout`): its positions
-(OBJ ``v`` lines, unused ones at rest; the PLY vertex element), its faces as written (quads and polygons
-kept, ``vt``/``vn`` per corner) and its UVs, with vertex normals recomputed for the new shape; a mesh
-made from arrays is written in its loaded order. Importing this module imports numpy and scipy only: trimesh is imported when a
-trimesh object is passed in, pyvista only when a pyvista object is.
+Writing carries the input file's own numbering (``Mesh.layout``, `proxygrid.layout`): its
+positions (OBJ ``v`` lines, unused ones at rest; the PLY vertex element), its faces as written (quads
+and polygons kept, ``vt``/``vn`` per corner) and its UVs, with vertex normals recomputed for the new
+shape; a mesh made from arrays is written in its loaded order. Importing this module imports numpy
+and scipy only: trimesh is imported when a trimesh object is passed in, pyvista only when a pyvista
+object is.
 """
 
 from __future__ import annotations

@@ -250,7 +250,8 @@ def test_an_interrupted_run_exits_130_and_leaves_only_whole_frames(tmp_path):
     stdout, stderr = proc.communicate(timeout=60)
     names = sorted(p.name for p in out.iterdir())
     assert proc.returncode == 130, (stderr, names)
-    assert "Traceback" not in stderr and stderr.startswith("proxygrid: interrupted"), stderr
+    said = "\n".join(ln for ln in stderr.splitlines() if ": frame " not in ln)  # but the progress lines
+    assert "Traceback" not in stderr and said.startswith("proxygrid: interrupted"), stderr
     assert 3 <= len(names) < 400, names
     assert names == [f"sheet.{k:04d}.obj" for k in range(1, len(names) + 1)], names  # no temporary file
     n = len(load_mesh(mesh).vertices)

@@ -367,7 +367,8 @@ def test_cli_render_and_movie_end_to_end(tmp_path):
     result = proxygrid("run", scene, "--out", out, "--movie", movie, "--json", stats, "--camera", "top",
                        "--overlays", "spheres,arrow,grid")
     assert result.returncode == 0, result.stderr
-    assert result.stderr == ""  # no warning about a display, no progress bar off a terminal
+    # no warning about a display; off a terminal, plain progress lines only
+    assert all(": frame " in ln for ln in result.stderr.splitlines()), result.stderr
     names = sorted(p.name for p in out.iterdir())
     assert names == sorted([f"sheet.000{k}.obj" for k in range(1, 7)] + [f"sheet.000{k}.png" for k in range(1, 7)])
     assert PIL.open(out / "sheet.0003.png").size == (160, 120)  # the file's [render] size
