@@ -1,6 +1,6 @@
 """Real assets (issue 15): many pieces, layers and folds move as one surface, and nothing is silent.
 
-The cases are generated (tests/_assets.py): a skin with eyes and a tooth, a body with a strap, a
+The cases are generated (tests/_layered_assets.py): a skin with eyes and a tooth, a body with a strap, a
 thin limb with a strap round it, two overlapping sheets, a sheet folded over itself. Each poke is
 scaled so its peak is a fifth of the deformation radius R; the figures are those of
 `benchmarks.asset_checks` (crack ratio, flipped triangles, the layer figure, the vertex nearest the
