@@ -1,9 +1,10 @@
 """Frames per second of a Scene, without file output (issue 4's measure).
 
-    python -m benchmarks.scene_fps [--frames 48]      (from the project root; reads ../shared/meshes)
+    python -m benchmarks.scene_fps [--frames 48] [--scheme S --dt DT] [--projections conformal]
 
 The twice-subdivided bunny (about 556k vertices), a region of about 5 % of the surface, resolution 65,
-10 substeps per frame (fps 24, dt 1/240): a force held in place and a force that moves every frame,
+the Scene's default scheme and substep (generalized-alpha, 6 substeps a frame at 24 fps; ``--scheme euler
+--dt 0.0041666666666666667`` is the default before issue 20): a force held in place and one moving every frame,
 for both projections; then the demo scene if data/demo.toml exists. Prints frames per second and the
 seconds per frame by stage.
 """
@@ -11,6 +12,7 @@ seconds per frame by stage.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 from pathlib import Path
 
@@ -41,7 +43,11 @@ def report(label: str, fps: float, summary: dict, frames: int) -> None:
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=48)
+    parser.add_argument("--scheme", default=None, help="time scheme (default: the Scene's)")
+    parser.add_argument("--dt", type=float, default=None, help="longest substep (default: the Scene's)")
+    parser.add_argument("--projections", default="planar,conformal")
     args = parser.parse_args(argv)
+    timing = {k: v for k, v in (("scheme", args.scheme), ("dt", args.dt)) if v is not None}
     b = pg.load_mesh(ROOT / ".." / "shared" / "meshes" / "stanford-bunny.obj")
     v, f = trimesh.remesh.subdivide(*trimesh.remesh.subdivide(b.welded_vertices, b.welded_faces))
     mesh = pg.load_mesh((v, f), name="bunny-sub2")
@@ -57,17 +63,22 @@ def main(argv=None) -> None:
     end = top + np.array([radius, 0.0, 0.0])
     end = V[np.argmin(np.linalg.norm(V - end, axis=1))]
     moving = pg.Force({1: top.tolist(), 1 + args.frames: end.tolist()}, [0, -1, 0], 40.0, radius / 3, radius)
-    for proj in ("planar", "conformal"):
+    for proj in args.projections.split(","):
         for label, force in (("held", held), ("moving", moving)):
-            scene = pg.Scene(mesh, material, [force], resolution=65, projection=proj)
+            scene = pg.Scene(mesh, material, [force], resolution=65, projection=proj, **timing)
             fps, summary = run(scene, args.frames)
             report(f"bunny x2 {proj:9s} {label:6s}", fps, summary, args.frames)
     demo = ROOT / "data" / "demo.toml"
     if demo.exists():
         from proxygrid.scenefile import load_scene
 
+        from proxygrid.scenefile import build_scene
+
         sf = load_scene(demo)
-        scene = sf.scene
+        options = {**sf.spec.options, **timing}
+        if options.get("scheme") != "generalized-alpha":
+            options.pop("rho_inf", None)  # the demo's rho_inf is generalized-alpha's
+        scene = build_scene(dataclasses.replace(sf.spec, options=options)) if timing else sf.scene
         first, last = sf.frames
         t = time.perf_counter()
         for _ in scene.frames(first, last):

@@ -36,7 +36,7 @@ def compare(n: int, frames: int) -> dict:
     force = pg.Force(center, [0, 0, -1], 10.0, R / 3, R)
     t0 = time.perf_counter()
     scene = pg.Scene((V, F), MATERIAL, [force], spacing=SPACING, projection="planar", region="box",
-                     u_axis=[1, 0, 0])
+                     u_axis=[1, 0, 0], scheme="euler", dt=1 / 240)  # the thesis's scheme and substeps
     setup = time.perf_counter() - t0
     scene.frame(1)
     scene_walls, disp = [], []

@@ -27,8 +27,6 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from solver.stepper import SCHEMES
-
 from ._errors import ProxygridError
 from .cli_commands import DEMO_OUT, cmd_demo, cmd_deform, cmd_run
 from .cli_options import (
@@ -49,6 +47,10 @@ from .cli_options import (
     vector,
 )
 from .registry import (
+    DEFAULT_DT,
+    DEFAULT_RHO_INF,
+    DEFAULT_SCHEME,
+    SCHEME_NAMES,
     DEFAULT_FORCE_KIND,
     DEFAULT_PROJECTION,
     DEFAULT_REGION,
@@ -145,9 +147,18 @@ def _scene_options(deform: argparse.ArgumentParser) -> None:
         material.add_argument(f"--{name}", type=number, metavar="X", help=text)
     scene = deform.add_argument_group("time and grid")
     scene.add_argument("--fps", type=number, help="frames per second (default 24)")
-    scene.add_argument("--dt", type=number, help="largest substep in seconds (default 1/240)")
+    scene.add_argument("--dt", type=number, metavar="S",
+                       help=f"largest substep in seconds (default 1/{round(1 / DEFAULT_DT)}); a frame is "
+                            "ceil((1/fps)/dt) equal substeps")
     scene.add_argument("--start-frame", type=integer, metavar="N", help="the frame showing the rest mesh (default 1)")
-    scene.add_argument("--scheme", choices=SCHEMES, help=f"time scheme (default {SCHEMES[0]})")
+    scene.add_argument("--scheme", choices=SCHEME_NAMES,
+                       help=f"time scheme (default {DEFAULT_SCHEME}: second order, damps only the grid's "
+                            "stiffest modes; euler: first order, damps every wobble; newmark: second order, "
+                            "no damping)")
+    scene.add_argument("--rho-inf", type=number, metavar="R",
+                       help=f"{DEFAULT_SCHEME} only, in [0, 1] (default {DEFAULT_RHO_INF}): what a substep keeps "
+                            "of the grid's stiffest, grid-scale jitter; 1 keeps it all (newmark), 0 removes it "
+                            "at once; the slow wobble you animate is kept either way")
     scene.add_argument("--resolution", type=integer, metavar="N", help="proxy-grid nodes per side (default 33)")
     scene.add_argument("--spacing", type=number, metavar="H", help="proxy-grid spacing instead of --resolution")
     scene.add_argument("--projection", choices=projection_names(),

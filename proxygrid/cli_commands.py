@@ -19,7 +19,8 @@ from .registry import DEFAULT_FORCE_KIND, DEFAULT_REGION, FORCE_KINDS, REGIONS, 
 DEMO_SCENE = Path(__file__).resolve().parents[1] / "data" / "demo.toml"
 DEMO_OUT = Path("proxygrid-demo")
 #: The Scene keywords ``deform`` takes from its flags of the same names.
-SCENE_OPTIONS = ("fps", "dt", "start_frame", "scheme", "resolution", "spacing", "projection", "region", "u_axis")
+SCENE_OPTIONS = ("fps", "dt", "start_frame", "scheme", "rho_inf", "resolution", "spacing", "projection", "region",
+                 "u_axis")
 
 
 def cmd_run(args: argparse.Namespace) -> int:

@@ -24,7 +24,7 @@ FLAGS = {
     **{name: f"--{name}" for name in ("b", "c", "d", "density", "damping", "su0", "su1", "sv0", "sv1")},
     **{name: f"--{name.replace('_', '-')}" for name in (
         "center", "direction", "magnitude", "force_radius", "deform_radius", "kind", "end", "yield_limit",
-        "creep", "fps", "dt", "start_frame", "scheme", "resolution", "spacing", "projection", "region",
+        "creep", "fps", "dt", "start_frame", "scheme", "rho_inf", "resolution", "spacing", "projection", "region",
         "u_axis")},
 }
 #: Options that take a value, whose value may start with '-' (a negative number or vector).

@@ -1,4 +1,4 @@
-"""The choices users name, each in one place: projections, force kinds and regions.
+"""The choices users name, each in one place: projections, force kinds, regions and time schemes.
 
 The command line, scene files, validation and error messages read their names, defaults and
 properties from here (as trimesh's exchange loaders or pyvista's readers by extension). To add a
@@ -16,6 +16,9 @@ import importlib
 import math
 from dataclasses import dataclass
 from typing import Any, Callable, Literal
+
+from solver import DEFAULT_RHO_INF as DEFAULT_RHO_INF  # a scene's rho_inf when none is given
+from solver import SCHEMES
 
 from ._tolerances import BOX_BALL_MARGIN
 from .forces import point, radial, segment
@@ -157,3 +160,16 @@ REGIONS: dict[str, Region] = _by_name(
            summary="the thesis's square around the force on the projection"),
 )
 DEFAULT_REGION: RegionName = "sphere"
+
+
+# --------------------------------------------------------------------------- time schemes
+
+#: The schemes a scene may step with (``solver.SCHEMES``: "euler", "newmark", "generalized-alpha").
+SCHEME_NAMES = SCHEMES
+#: A scene's scheme when none is given: second order, unconditionally stable, and it damps the grid's
+#: stiffest modes by DEFAULT_RHO_INF per step while keeping the animation's (README "Time schemes").
+DEFAULT_SCHEME = "generalized-alpha"
+#: A scene's longest substep when none is given, seconds: 6 substeps per frame at 24 fps, the fewest at
+#: which the default scheme keeps >= 0.98 of the release test's amplitude with a worst frame error under
+#: 5 % (benchmarks/study_galpha.py; the README's "Time schemes").
+DEFAULT_DT = 1.0 / 144.0

@@ -26,8 +26,8 @@ from typing import Any, Iterator, Sequence
 
 import numpy as np
 
-from solver import Coefficients, Stepper
-from solver.stepper import SCHEMES
+from solver import Coefficients, SolverError, Stepper
+from solver.schemes import checked_rho_inf
 
 from . import writeback
 from ._errors import ProxygridError, SceneError
@@ -39,7 +39,7 @@ from .mesh import Mesh, load_mesh
 from .model import Force, ForceState, Material
 from .pipeline import GridOptions, build_grids, check_forces_fit, static_path
 from .plastic import plastic_flow
-from .registry import DEFAULT_PROJECTION, DEFAULT_REGION, REGIONS
+from .registry import DEFAULT_DT, DEFAULT_PROJECTION, DEFAULT_REGION, DEFAULT_SCHEME, REGIONS, SCHEME_NAMES
 from .select import group_forces, prepared
 from .solve import make_stepper, stiffness_only
 from .stats import DeformReport, FrameStats, RunSummary, zero_times
@@ -112,15 +112,21 @@ class Scene:
     fps : float
         Frames per second (default 24).
     dt : float
-        The longest substep, seconds (default 1/240); a frame is ceil((1/fps)/dt) equal substeps.
+        The longest substep, seconds (default ``registry.DEFAULT_DT``, 1/144: 6 substeps a frame at 24
+        fps); a frame is ceil((1/fps)/dt) equal substeps.
     start_frame : int
         The frame that shows the rest mesh (default 1); frames at or before it cost no solve.
-    scheme : {"euler", "newmark"}
-        Backward Euler (default, first order, damps) or Newmark average acceleration (second order).
+    scheme : {"generalized-alpha", "euler", "newmark"}
+        Generalized-alpha (the default: second order, damps only the grid's stiffest modes), backward
+        Euler (first order, damps every mode) or Newmark average acceleration (second order, no damping).
     resolution, spacing, projection, region, u_axis
         The proxy grid, as in ``proxygrid.deform``. While a moving force leaves a wake, the grid of
         its region keeps the spacing of the deformation sphere's own grid (2 R / (resolution - 3)),
         so the accuracy does not change as the region grows.
+    rho_inf : float in [0, 1], optional
+        generalized-alpha's damping of the grid's stiffest modes: what of them a substep keeps (1 is
+        newmark, 0 removes them in a substep); None is ``solver.DEFAULT_RHO_INF`` (0.6). The other
+        schemes take none.
 
     Notes
     -----
@@ -135,14 +141,15 @@ class Scene:
         material: Material | None = None,
         forces: Sequence[Force] = (),
         fps: float = 24,
-        dt: float = 1 / 240,
+        dt: float = DEFAULT_DT,
         start_frame: int = 1,
-        scheme: str = "euler",
+        scheme: str = DEFAULT_SCHEME,
         resolution: int = 33,
         spacing: float | None = None,
         projection: str = DEFAULT_PROJECTION,
         region: str = DEFAULT_REGION,
         u_axis: Any = None,
+        rho_inf: float | None = None,
     ) -> None:
         try:
             self.options = GridOptions.checked(resolution, spacing, projection, region, u_axis)
@@ -154,9 +161,15 @@ class Scene:
         self.fps = positive_number("fps", fps)
         self.dt = positive_number("dt", dt)
         self.start_frame = frame_number("start_frame", start_frame)
-        if scheme not in SCHEMES:
-            raise SceneError(f"scheme={scheme!r}: expected one of {SCHEMES}")
+        if scheme not in SCHEME_NAMES:
+            raise SceneError(f"scheme={scheme!r}: expected one of {SCHEME_NAMES}")
         self.scheme = scheme
+        try:
+            #: generalized-alpha's high-frequency spectral radius (None for euler and newmark).
+            self.rho_inf = checked_rho_inf(scheme, rho_inf)
+        except SolverError as err:
+            raise SceneError(str(err)) from None
+        self._accelerates = scheme != "euler"  # the scheme carries an acceleration (and a last load)
         self.material = Material() if material is None else material
         if not isinstance(self.material, Material):
             raise SceneError(f"material: expected a proxygrid.Material, got {type(self.material).__name__}")
@@ -241,6 +254,7 @@ class Scene:
         self._spheres: list[ForceState] = []
         self._disp = np.zeros((w, 3))
         self._vel = np.zeros((w, 3))
+        self._acc = np.zeros((w, 3))  # the scheme's acceleration, carried onto new grids (not euler)
         self._ids = np.zeros(0, dtype=np.int64)  # welded vertices that may be nonzero in _disp, _vel
         self._plastic: np.ndarray | None = None  # permanent displacement of the rest shape (welded)
         self._plastic_ids = np.zeros(0, dtype=np.int64)
@@ -285,14 +299,17 @@ class Scene:
         group.unmoved, group.warnings = list(report.skipped), list(report.warnings)
         for proxy in proxies:
             t0 = time.perf_counter()
-            stepper = make_stepper(proxy, mat.coefficients, mat.slopes, self.substep, self.scheme)
+            stepper = make_stepper(proxy, mat.coefficients, mat.slopes, self.substep, self.scheme, self.rho_inf)
             t1 = work.lap("factorization", t0)
             work.counts["factorizations"] += stepper.factorizations
             writeback.vertex_map(proxy)
             ids = proxy.piece.vertices
             if np.any(self._disp[ids]) or np.any(self._vel[ids]):
-                q, v = writeback.onto_nodes(proxy, self._disp, self._vel)
-                stepper.set_state(q, v, proxy.load(spheres))
+                # under the last frame's load as this grid sees it; the frame's own load then jumps in
+                q, v, a = writeback.onto_nodes(proxy, self._disp, self._vel, self._acc)
+                stepper.set_state(q, v, proxy.load(self._spheres), acceleration=a if self._accelerates else None)
+            elif any(mat.slopes):  # at rest, the slopes pull: the acceleration they give, as the scheme expects
+                stepper.set_state(np.zeros(proxy.shape + (3,)))
             work.lap("transfer", t1)
             group.patches.append(_Patch(proxy, stepper))
         return group
@@ -332,6 +349,7 @@ class Scene:
         # the previous frame's field is read by the carry above; from here on it is this frame's
         self._disp[self._ids] = 0.0
         self._vel[self._ids] = 0.0
+        self._acc[self._ids] = 0.0
         for group in groups.values():
             for patch in group.patches:
                 self._step_patch(patch, group, mat, work)
@@ -371,6 +389,8 @@ class Scene:
         if not st.at_rest:
             writeback.add_displacement(self._disp, proxy, q_now)
             writeback.add_displacement(self._vel, proxy, st.velocity)
+            if self._accelerates:
+                writeback.add_displacement(self._acc, proxy, st.acceleration)
             work.touched.append(proxy.moved)
             radius = max(s.deform_radius for s in group.spheres)
             note(work.notes, peak(subject(group.labels), self._prep.vertices, proxy, q_now, radius))
@@ -381,10 +401,10 @@ class Scene:
         solution, where that is so."""
         st = patch.stepper
         n_sub = self.substeps
-        if self.scheme == "newmark" and signature[0] != patch.last_load:
-            # the load steps at the frame boundary: start the trapezoid from the acceleration of the
-            # new load, so a keyframed load keeps second order
-            st.set_state(st.displacement, st.velocity, load)
+        if self._accelerates and signature[0] != patch.last_load:
+            # the load steps at the frame boundary and is held over the substeps: the acceleration
+            # takes the jump, so a keyframed load keeps second order (`Stepper.jump_load`)
+            st.jump_load(load)
         patch.last_load = signature[0]
         st.step(load, n_sub)
         work.counts["solves"] += n_sub
@@ -489,7 +509,7 @@ class Scene:
         dp = plastic_flow(q, mat.yield_limit * radius, mat.creep, 1.0 / self.fps)
         if dp is None:
             return False
-        st.set_state(q - dp, st.velocity, load)
+        _move_state(st, st, q - dp)
         patch.settled = None
         if self._plastic is None:
             self._plastic = np.zeros_like(self._disp)
@@ -498,7 +518,21 @@ class Scene:
         return True
 
     def _restep(self, old: Stepper, proxy: ProxyGrid, coefficients: Coefficients, slopes) -> Stepper:
-        """A stepper with new slopes, carrying the state of the old one."""
-        new = make_stepper(proxy, coefficients, slopes, self.substep, self.scheme)
-        new.set_state(old.displacement, old.velocity)
+        """A stepper with new slopes, carrying the state of the old one (its last load too)."""
+        new = make_stepper(proxy, coefficients, slopes, self.substep, self.scheme, self.rho_inf)
+        _move_state(old, new, old.displacement)
         return new
+
+
+def _move_state(src: Stepper, dst: Stepper, q: np.ndarray) -> None:
+    """``dst`` takes the state of ``src`` (which may be itself) with the displacement ``q``: the velocity
+    and the last load kept, the acceleration moved by the change of ``(f + g - eta v - K q) / rho`` from
+    src to dst (the plastic flow's new q, new slopes), so the part of it that is the scheme's own
+    (generalized-alpha's damping of the stiff modes) is kept; for newmark, whose acceleration solves the
+    equation, that is a consistent restart."""
+    v, f, a = src.velocity, src.last_load, src.acceleration
+    src.set_state(src.displacement, v, f)
+    moved = -src.acceleration
+    dst.set_state(q, v, f)
+    moved += dst.acceleration
+    dst.set_state(q, v, f, acceleration=a + moved)

@@ -63,7 +63,8 @@ __all__ = ["FORMATS", "Output", "SceneFile", "SceneSpec", "load_scene", "read_sc
 #: Output file formats, as written by `save_mesh`.
 FORMATS = tuple(suffix.lstrip(".") for suffix in MESH_SUFFIXES)
 
-TOP_KEYS = ("mesh", "frames", "fps", "dt", "start_frame", "scheme", "material", "force", "grid", "output", "render")
+TOP_KEYS = ("mesh", "frames", "fps", "dt", "start_frame", "scheme", "rho_inf", "material", "force", "grid", "output",
+            "render")
 FORCE_KEYS = ("center", "direction", "magnitude", "force_radius", "deform_radius", "kind", "end")
 #: The [[force]] keys every force needs (``direction`` too, but for a radial force; ``end`` for a line force).
 FORCE_REQUIRED = ("center", "magnitude", "force_radius", "deform_radius")
@@ -98,7 +99,7 @@ class SceneSpec:
     material : Material
     forces : list of Force
     options : dict
-        The Scene keywords the file sets (fps, dt, start_frame, scheme and the [grid] keys); the
+        The Scene keywords the file sets (fps, dt, start_frame, scheme, rho_inf and the [grid] keys); the
         others keep Scene's defaults.
     frames : (int, int) or None
         The frame range, both ends included, or None if the file sets none.
@@ -345,6 +346,8 @@ class _Reader:
             options["start_frame"] = self.integer("start_frame", doc["start_frame"])
         if "scheme" in doc:
             options["scheme"] = self.string("scheme", doc["scheme"])
+        if "rho_inf" in doc:  # its range, and that only generalized-alpha takes one: Scene says
+            options["rho_inf"] = self.number("rho_inf", doc["rho_inf"])
 
         grid = self.table(doc, "grid")
         self.check_keys("grid", grid, GRID_KEYS)

@@ -38,9 +38,11 @@ def needs_solve(load: np.ndarray, slopes: Sequence[float]) -> bool:
 
 
 def make_stepper(
-    proxy: ProxyGrid, coefficients: Coefficients, slopes: Sequence[float], dt: float, scheme: str
+    proxy: ProxyGrid, coefficients: Coefficients, slopes: Sequence[float], dt: float, scheme: str,
+    rho_inf: float | None = None,
 ) -> Stepper:
-    """Stage 5 (in time): a stepper on a proxy grid, 3 components, clamped at the grid's true edge."""
+    """Stage 5 (in time): a stepper on a proxy grid, 3 components, clamped at the grid's true edge;
+    factorized once per (coefficients, dt), its scheme and rho_inf fixed (generalized-alpha only)."""
     return Stepper(
         proxy.shape + (3,),
         proxy.h,
@@ -52,4 +54,5 @@ def make_stepper(
         active=proxy.active,
         edge=proxy.edge_for(slopes),
         metric=proxy.metric,
+        rho_inf=rho_inf,
     )

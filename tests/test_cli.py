@@ -3,6 +3,7 @@
 import errno
 import hashlib
 import json
+import math
 import os
 import signal
 import subprocess
@@ -16,6 +17,7 @@ import pytest
 
 from proxygrid import load_mesh
 from proxygrid.cli import main
+from proxygrid.registry import DEFAULT_DT
 
 from _sheets import write_sheet
 
@@ -127,7 +129,8 @@ def test_json_holds_every_frame_and_the_summary(tmp_path, scene):
     assert data["frames"][0]["file"].endswith("sheet.0001.obj")
     rest, loaded = data["frames"][0]["stats"], data["frames"][-1]["stats"]
     assert rest["solves"] == 0 and rest["skipped"]  # frame 1 is the rest mesh: no solve, and why
-    assert loaded["solves"] > 0 and loaded["skipped"] is None and loaded["substeps"] == 10
+    substeps = math.ceil((1 / 24) / DEFAULT_DT - 1e-9)  # the default substep (6 at 24 fps)
+    assert loaded["solves"] > 0 and loaded["skipped"] is None and loaded["substeps"] == substeps
     assert set(loaded["time"]) >= {"region", "projection", "grid", "factorization", "solve", "transfer"}
     assert loaded["grids"][0]["shape"] == [9, 9]
     summary = data["summary"]
@@ -348,13 +351,15 @@ def test_bad_kind_end_and_plasticity_flags_exit_2_with_one_line(tmp_path, sheet,
 def test_the_press_line_example_leaves_a_groove(tmp_path):
     started = time.perf_counter()
     out = tmp_path / "press"
-    result = proxygrid("run", DATA / "press-line.toml", "--out", out, "--frames", "1:32", "--quiet")
+    result = proxygrid("run", DATA / "press-line.toml", "--out", out, "--frames", "1:40", "--quiet")
     assert result.returncode == 0, result.stderr
     seconds = time.perf_counter() - started
     rest = load_mesh(DATA / "sheet.obj").vertices
     pressed = load_mesh(out / "sheet.0020.obj").vertices - rest
-    last = load_mesh(out / "sheet.0032.obj").vertices - rest
-    before = load_mesh(out / "sheet.0031.obj").vertices - rest
+    # 16 frames after the release (at frame 32 the converged motion still moves 2.7e-3 of the peak a
+    # frame; backward Euler's numerical damping had it still by then)
+    last = load_mesh(out / "sheet.0040.obj").vertices - rest
+    before = load_mesh(out / "sheet.0039.obj").vertices - rest
     peak, groove = np.linalg.norm(pressed, axis=1).max(), np.linalg.norm(last, axis=1).max()
     print(f"press-line: peak {peak:.4f}, groove {groove:.4f} after the release, {seconds:.2f} s")
     assert groove > 0.2 * peak  # the force is gone and the groove stays

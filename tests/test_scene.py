@@ -100,9 +100,10 @@ def test_solves_only_while_something_moves():
     print("solves", summary["solves"], "skipped", summary["skipped"])
 
 
-def test_held_load_settles_to_the_static_solution_with_one_factorization():
+@pytest.mark.parametrize("scheme", ["generalized-alpha", "euler"])  # (newmark keeps its stiffest modes ringing)
+def test_held_load_settles_to_the_static_solution_with_one_factorization(scheme):
     f = held(magnitude=40.0)
-    scene = Scene(MESH, Material(density=1.0, damping=80.0), [f], resolution=21)
+    scene = Scene(MESH, Material(density=1.0, damping=80.0), [f], resolution=21, scheme=scheme)
     frames = list(scene.frames(1, 60))
     assert frames[-1].stats["skipped"] == SKIP_SETTLED
     # one grid, one stepper factorization (plus the static checks) for the whole run
@@ -151,17 +152,18 @@ def test_bad_options_name_the_option(kwargs, words):
 
 
 def test_readme_scene_example(tmp_path):
-    """The README's Scene example: about 8.82e-05 left 20 frames after the release, 470 solves."""
+    """The README's Scene example, on the default scheme and substep: about 9.07e-04 left 20 frames after
+    the release (Newmark at 1/9600 s: 1.36e-3; backward Euler at 1/240 s left 8.8e-5), 282 solves."""
     import proxygrid as pg
 
     mesh = pg.load_mesh("data/sheet.obj")
     finger = pg.Force(center={1: [-0.5, 0, 0], 24: [0.5, 0, 0]}, direction=[0, 0, -1],
                       magnitude={1: 0, 6: 400, 24: 400, 28: 0}, force_radius=0.15, deform_radius=0.45)
-    scene = pg.Scene(mesh, pg.Material(density=1.0, damping=6.0), [finger], fps=24, dt=1 / 240)
+    scene = pg.Scene(mesh, pg.Material(density=1.0, damping=6.0), [finger], fps=24)
     for frame in scene.frames(1, 48):
         pg.save_mesh(tmp_path / f"sheet.{frame.number:04d}.obj", mesh, frame.vertices)
-    assert abs(np.abs(frame.displacement).max() / 8.822e-05 - 1) < 0.02
-    assert scene.summary()["solves"] == 470
+    assert abs(np.abs(frame.displacement).max() / 9.067e-04 - 1) < 0.02
+    assert scene.summary()["solves"] == 282
     assert len(list(tmp_path.glob("sheet.*.obj"))) == 48
 
 

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from proxygrid import Force, Material, SceneError, load_mesh, load_scene
+from proxygrid.registry import DEFAULT_DT, DEFAULT_RHO_INF, DEFAULT_SCHEME
 from proxygrid.scenefile import Output, read_scene_file
 
 from _sheets import write_sheet
@@ -174,7 +175,7 @@ def test_syntax_errors_name_the_file_and_line(scene_dir):
     ('[output]\nfromat = "ply"', "output.fromat: unknown key; did you mean 'format'?"),
     (FORCE + 'centre = [0, 0, 0]', "force[1].centre: unknown key; did you mean 'center'?"),
     (FORCE + FORCE + 'radius = 1', "force[2].radius: unknown key; did you mean 'force_radius'?"),
-    ('zzz = 1', "zzz: unknown key; expected one of mesh, frames, fps, dt, start_frame, scheme, material, "
+    ('zzz = 1', "zzz: unknown key; expected one of mesh, frames, fps, dt, start_frame, scheme, rho_inf, material, "
                 "force, grid, output, render"),
 ])
 def test_unknown_keys_name_the_nearest_valid_key(scene_dir, text, expected):
@@ -253,6 +254,9 @@ def test_the_demo_scene_reads():
     assert spec.output.dir is None  # the demo's frames go where the command line says
     assert spec.forces[0].at(1).magnitude == 0 and spec.forces[0].at(20).magnitude > 0
     assert spec.forces[0].at(40).magnitude == 0
+    # the demo runs on the defaults, written out
+    assert spec.options["scheme"] == DEFAULT_SCHEME and spec.options["rho_inf"] == DEFAULT_RHO_INF
+    assert spec.options["dt"] == pytest.approx(DEFAULT_DT, rel=1e-15)
 
 
 def test_make_demo_reproduces_the_committed_mesh(tmp_path):
