@@ -7,10 +7,10 @@ from typing import Any, Literal
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from . import _validate as check
 from ._errors import SolverError
+from .banded import factorize as banded_factorize
 from .coefficients import Coefficients
 from .metric import Metric, check_metric
 from .operators import Operator, assemble, slope_load
@@ -37,9 +37,10 @@ _mass_and_damping_shift = mass_and_damping_shift
 
 
 def _factorize(a: sp.csr_matrix):
-    """A sparse LU of the system matrix (SPD, or nonsymmetric with a curved edge; partial pivoting),
-    with an ordering suited to its symmetric pattern."""
-    return spla.splu(a.tocsc(), permc_spec="MMD_AT_PLUS_A")
+    """The system matrix factorized (SPD, or nonsymmetric with a curved edge): as a band after RCM
+    (banded Cholesky, or LU with partial pivoting), or SuperLU where the band is wide
+    (`solver.banded`, issue 16: the faster, measured)."""
+    return banded_factorize(a)
 
 
 class Stepper:

@@ -1,0 +1,62 @@
+"""The grid's system as a band after RCM (`solver.banded`): the same solution as SuperLU to round-off,
+for the symmetric rectangle, the nonsymmetric true-edge disc and a metric grid; SuperLU kept where
+the band would be wide."""
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from solver import Coefficients, edge_fractions_ellipse
+from solver.banded import BandedFactor, factorize
+from solver.operators import assemble
+
+RNG = np.random.default_rng(16)
+
+
+def _system(active=None, edge=None, shape=(33, 33), shift=2.0):
+    if active is None:
+        active = np.zeros(shape, dtype=bool)
+        active[1:-1, 1:-1] = True
+    op = assemble(shape, 0.05, Coefficients(1.0, 2.0, 1.0), active, edge=edge)
+    return (op.K + shift * sp.identity(op.K.shape[0])).tocsr()
+
+
+def _agrees(a, factor):
+    rhs = RNG.standard_normal((a.shape[0], 3))
+    x = factor.solve(rhs)
+    ref = spla.splu(a.tocsc()).solve(rhs)
+    assert np.abs(x - ref).max() <= 1e-10 * np.abs(ref).max()
+    assert np.abs(factor.solve(rhs[:, 0]) - ref[:, 0]).max() <= 1e-10 * np.abs(ref).max()
+
+
+def test_rectangle_is_a_banded_cholesky_with_superlus_solution():
+    a = _system()
+    f = factorize(a)
+    assert isinstance(f, BandedFactor) and f.symmetric
+    assert f.bandwidth <= 4 * 33 + 1  # two grid rows either side of the diagonal
+    _agrees(a, f)
+
+
+def test_true_edge_disc_is_a_banded_lu_with_superlus_solution():
+    e = edge_fractions_ellipse((33, 33), 1.0, (16.0, 16.0), (13.3, 11.7))
+    a = _system(e.active, e.edge)
+    assert abs(a - a.T).max() > 0  # the curved edge makes K nonsymmetric
+    f = factorize(a)
+    assert isinstance(f, BandedFactor) and not f.symmetric
+    _agrees(a, f)
+
+
+def test_indefinite_symmetric_system_falls_back_to_lu():
+    a = _system(shift=-2.0e4)  # symmetric, not positive definite
+    f = factorize(a)
+    assert isinstance(f, BandedFactor) and not f.symmetric
+    _agrees(a, f)
+
+
+def test_a_wide_band_keeps_superlu():
+    n = 400
+    a = sp.random(n, n, density=0.01, random_state=3, format="csr")
+    a = (a + a.T + 10.0 * sp.identity(n)).tocsr()  # scattered: RCM cannot make it narrow
+    f = factorize(a)
+    assert not isinstance(f, BandedFactor)
+    _agrees(a, f)
