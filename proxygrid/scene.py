@@ -396,10 +396,16 @@ class Scene:
             if max(peak_q, moves) <= REST_TOL * max(self._peak, peak_q):
                 st.reset()
         elif moves <= SETTLE_TOL * peak_q:
-            static, made = self._static_stepper(patch, mat.coefficients, mat.slopes)
-            qs = static.step(load, 1)
-            work.counts["solves"] += 1
-            work.counts["factorizations"] += made
+            # refined from the state with the stepper's own factorization where that converges
+            # (issue 16: a grid just built is not factorized twice); else the static stepper
+            solves = st.solves
+            qs = st.static_refined(load, tol=SETTLE_TOL * 1e-3)
+            work.counts["solves"] += st.solves - solves
+            if qs is None:
+                static, made = self._static_stepper(patch, mat.coefficients, mat.slopes)
+                qs = static.step(load, 1)
+                work.counts["solves"] += 1
+                work.counts["factorizations"] += made
             if np.abs(q - qs).max() <= SETTLE_TOL * np.abs(qs).max():
                 st.set_state(qs, None, load)
                 patch.settled = signature

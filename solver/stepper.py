@@ -403,6 +403,34 @@ class Stepper:
             self._f_last = load
         return self.displacement
 
+    def static_refined(self, load: Any = None, tol: float = 1e-9, max_iter: int = 8) -> np.ndarray | None:
+        """The static solution ``K q = f + g`` reached from the current q by iterative refinement with
+        this stepper's own factorization of ``S = K + s I`` (no second factorization), or None.
+
+        Each round ``x += S^-1 (f + g - K x)`` contracts the error by about s / (lambda_min + s):
+        fast on a stiff grid, slow where mass and damping dominate. The result is returned once the
+        remaining error, estimated from two successive corrections, is below ``tol`` times |x|;
+        None when that does not happen within ``max_iter`` rounds (or on the dense backend), and
+        the caller solves the static problem itself. ``solves`` counts the rounds.
+        """
+        if self.backend != "sparse":
+            return None
+        f = self._load_vector(load) + self._g
+        factor = self._factor()
+        x = self._q.copy()
+        last = np.inf
+        for _ in range(int(max_iter)):
+            dx = factor.solve(f - self.operator.K @ x)
+            self.solves += 1
+            x = x + dx
+            step = float(np.abs(dx).max())
+            scale = float(np.abs(x).max())
+            rate = step / last if 0 < last < np.inf else 1.0  # from the second round on
+            last = step
+            if step == 0.0 or (rate < 0.5 and step * rate / (1.0 - rate) <= tol * scale):
+                return self._to_grid(x)
+        return None
+
     def _dense_solve(self, rhs: np.ndarray) -> np.ndarray:
         """The thesis's way: assemble the system afresh and solve it densely."""
         op = assemble(self.shape, self.h, self.coefficients, self.mask, edge=self.edge, metric=self.metric)

@@ -60,3 +60,23 @@ def test_a_wide_band_keeps_superlu():
     f = factorize(a)
     assert not isinstance(f, BandedFactor)
     _agrees(a, f)
+
+
+def test_static_refined_reaches_the_static_solve_with_the_steppers_own_factor():
+    from solver import Stepper, static_solve
+
+    shape, h = (33, 33), 0.002  # a small, stiff region: lambda_min >> rho / dt^2
+    load = np.zeros(shape + (3,))
+    load[12:20, 12:20, 2] = -1.0
+    c = Coefficients(1.0, 2.0, 1.0, density=1.0, damping=20.0)
+    st = Stepper(shape + (3,), h, c, 1 / 240)
+    st.step(load, 10)
+    made = st.factorizations
+    qs = st.static_refined(load, tol=1e-9)
+    ref = static_solve(load, h, Coefficients(1.0, 2.0, 1.0))
+    assert st.static_refined(load, tol=1e-9, max_iter=1) is None  # one round cannot tell
+    assert qs is not None and st.factorizations == made
+    assert np.abs(qs - ref).max() <= 1e-8 * np.abs(ref).max()
+    # where mass dominates the stiffness the refinement is too slow: refused, not wrong
+    heavy = Stepper(shape + (3,), 1.0 / 32, Coefficients(1.0, 2.0, 1.0, density=1.0), 1 / 240)
+    assert heavy.static_refined(load, tol=1e-9, max_iter=4) is None
