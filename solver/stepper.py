@@ -7,10 +7,10 @@ from typing import Any, Literal
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from . import _validate as check
 from ._errors import SolverError
+from .banded import factorize as banded_factorize
 from .coefficients import Coefficients
 from .metric import Metric, check_metric
 from .operators import Operator, assemble, slope_load
@@ -37,9 +37,10 @@ _mass_and_damping_shift = mass_and_damping_shift
 
 
 def _factorize(a: sp.csr_matrix):
-    """A sparse LU of the system matrix (SPD, or nonsymmetric with a curved edge; partial pivoting),
-    with an ordering suited to its symmetric pattern."""
-    return spla.splu(a.tocsc(), permc_spec="MMD_AT_PLUS_A")
+    """The system matrix factorized (SPD, or nonsymmetric with a curved edge): as a band after RCM
+    (banded Cholesky, or LU with partial pivoting), or SuperLU where the band is wide
+    (`solver.banded`, issue 16: the faster, measured)."""
+    return banded_factorize(a)
 
 
 class Stepper:
@@ -401,6 +402,34 @@ class Stepper:
         if steps:
             self._f_last = load
         return self.displacement
+
+    def static_refined(self, load: Any = None, tol: float = 1e-9, max_iter: int = 8) -> np.ndarray | None:
+        """The static solution ``K q = f + g`` reached from the current q by iterative refinement with
+        this stepper's own factorization of ``S = K + s I`` (no second factorization), or None.
+
+        Each round ``x += S^-1 (f + g - K x)`` contracts the error by about s / (lambda_min + s):
+        fast on a stiff grid, slow where mass and damping dominate. The result is returned once the
+        remaining error, estimated from two successive corrections, is below ``tol`` times |x|;
+        None when that does not happen within ``max_iter`` rounds (or on the dense backend), and
+        the caller solves the static problem itself. ``solves`` counts the rounds.
+        """
+        if self.backend != "sparse":
+            return None
+        f = self._load_vector(load) + self._g
+        factor = self._factor()
+        x = self._q.copy()
+        last = np.inf
+        for _ in range(int(max_iter)):
+            dx = factor.solve(f - self.operator.K @ x)
+            self.solves += 1
+            x = x + dx
+            step = float(np.abs(dx).max())
+            scale = float(np.abs(x).max())
+            rate = step / last if 0 < last < np.inf else 1.0  # from the second round on
+            last = step
+            if step == 0.0 or (rate < 0.5 and step * rate / (1.0 - rate) <= tol * scale):
+                return self._to_grid(x)
+        return None
 
     def _dense_solve(self, rhs: np.ndarray) -> np.ndarray:
         """The thesis's way: assemble the system afresh and solve it densely."""
