@@ -28,6 +28,7 @@ STUDIES = (
     ("thesis", "study_thesis"),
     ("libigl", "study_libigl"),
     ("transfer", "study_transfer"),
+    ("speed", "study_speed"),
 )
 DEFAULT_OUT = Path("bench-out")
 

@@ -30,7 +30,7 @@ def decreasing(values, slack=1.0):
 
 def test_every_study_ran_and_wrote_its_tables(suite):
     results, out = suite
-    assert list(results) == ["solver", "timestep", "pipeline", "thesis", "libigl", "transfer"]
+    assert list(results) == ["solver", "timestep", "pipeline", "thesis", "libigl", "transfer", "speed"]
     summary = json.loads((out / "summary.json").read_text())
     assert summary["quick"] is True and set(summary["studies"]) == set(results)
     for name, res in results.items():
@@ -128,6 +128,19 @@ def test_transfer_is_second_order_and_resolution_independent(suite):
         assert decreasing(key["transfer_errors"][case]), case
     if "independence_peak" in key:
         assert key["independence_peak"] < 0.03 and key["independence_field"] < 0.05, key
+
+
+def test_speed_figures_run_and_are_sane(suite):
+    """Study 7 (issue 16): the same region at two densities gives the same dent; forces in time stay
+    finite and move; the figures are there (their speed is not checked)."""
+    res = suite[0]["speed"]
+    key = res.key
+    assert key["density_finite"] and key["in_time_finite"], key
+    assert key["density_peak_spread"] < 0.05, key
+    assert all(p > 0 for p in key["in_time_peaks"]), key
+    assert key["held_fps"] > 0 and key["moving_fps"] > 0 and key["moving_growth"] > 0, key
+    assert [r["subdivisions"] for r in res.tables["density"]] == [0, 1]
+    assert len(res.tables["targets"]) == 4 and all(isinstance(r["met"], bool) for r in res.tables["targets"])
 
 
 def test_command_line_rejects_an_unknown_study(tmp_path):
