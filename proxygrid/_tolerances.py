@@ -131,3 +131,10 @@ with the view vector is <= UP_SIGHT_TOL times the product of their lengths."""
 METRIC_FLAT_TOL = 1e-9
 """A map whose first fundamental form is within this of the identity at every node is isometric (a
 flat piece): the grid keeps the flat stencil, bit for bit."""
+
+# --------------------------------------------------------------------------- moving forces (issue 16)
+PAD_MARGIN = 0.5
+"""A moving force's padded patch (`proxygrid.padded`) reaches this many deformation radii past its
+region (and wake) when it is made; it is reused while the region stays inside it."""
+PAD_KEEP = 4
+"""A scene keeps at most this many padded maps (the least recently used dropped)."""

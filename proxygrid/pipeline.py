@@ -103,6 +103,7 @@ def build_region(
     report: DeformReport,
     timings: dict[str, float] | None = None,
     labels: Sequence[int | None] | None = None,
+    maps: Any = None,
 ) -> Region:
     """Stages 1 to 4 for one group of forces: every proxy grid its region needs, one per piece
     solved alone, and the followers of the others.
@@ -111,7 +112,8 @@ def build_region(
     0, 1, ...; the warnings name them. A region that catches no vertex, a piece made to follow and a
     piece left unmoved are noted in ``report.warnings`` (and in ``report.followed`` or
     ``report.skipped``). With ``timings``, seconds are added under "region", "projection" (cut and
-    flatten) and "grid".
+    flatten) and "grid". With ``maps`` (a `proxygrid.padded.PaddedMaps`: a moving force's), each
+    piece cut at the region takes its (u,v) from a padded map where one holds it.
     """
     labels = list(range(len(states))) if labels is None else list(labels)
     t = time.perf_counter()
@@ -129,7 +131,7 @@ def build_region(
     while queue:
         piece, may_split = queue.pop(0)
         hit = bool(np.isin(landing, piece.vertices[piece.inside]).any())
-        out = _solve_alone(prep, piece, selection, states, options, grids, (radius, hit, may_split), timings)
+        out = _solve_alone(prep, piece, selection, states, options, grids, (radius, hit, may_split), timings, maps)
         if isinstance(out, ProxyGrid):
             grids.append(out)
         elif isinstance(out, _Aside):
@@ -164,7 +166,7 @@ def _moved(grids: Sequence[ProxyGrid]) -> np.ndarray:
 
 def _solve_alone(prep: PreparedMesh, piece: Piece, selection: Any, states: Sequence[Any], options: GridOptions,
                  grids: list[ProxyGrid], how: tuple[float, bool, bool],
-                 timings: dict[str, float] | None) -> ProxyGrid | _Aside | list[Piece]:
+                 timings: dict[str, float] | None, maps: Any = None) -> ProxyGrid | _Aside | list[Piece]:
     """One piece through cut, flatten and grid: its grid; or why it is not solved alone; or, for a
     patch that folds under every map, its parts split where it turns over (`split_at_folds`).
     ``how``: the region's deformation radius, whether the force lands on the piece, whether it may
@@ -180,8 +182,10 @@ def _solve_alone(prep: PreparedMesh, piece: Piece, selection: Any, states: Seque
     t = time.perf_counter()
     try:
         cut = cut_piece(prep, piece, selection.shapes, projection=options.projection, region=options.region)
-        flat = flatten_piece(cut, states, projection=options.projection, region=options.region,
-                             u_axis=options.u_axis)
+        flat = None if maps is None else maps.flat_for(cut, states)
+        if flat is None:
+            flat = flatten_piece(cut, states, projection=options.projection, region=options.region,
+                                 u_axis=options.u_axis)
         t = _add(timings, "projection", t)
         proxy = build_grid(cut, flat, states, region=options.region, resolution=options.resolution,
                            spacing=options.spacing)

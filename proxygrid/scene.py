@@ -44,6 +44,7 @@ from .registry import DEFAULT_DT, DEFAULT_PROJECTION, DEFAULT_REGION, DEFAULT_SC
 from .select import group_forces, prepared
 from .solve import make_stepper, stiffness_only
 from .stats import DeformReport, FrameStats, RunSummary, zero_times
+from .padded import PaddedMaps
 from .wake import sphere_key, wake, without_contained
 from ._warn import emit, note, peak, radii, subject
 
@@ -264,6 +265,9 @@ class Scene:
         self._peak = 0.0
         self._last: Frame | None = None
         self._arrays = FrameArrays(self._rest)  # the last frame's arrays, shared while unchanged
+        # a moving force's padded flattenings (`proxygrid.padded`), reused while its region stays inside
+        self._maps = PaddedMaps(self._prep, projection=self.options.projection, region=self.options.region,
+                                u_axis=self.options.u_axis)
 
     def _record(self, frame: Frame) -> Frame:
         self._summary.add(frame.stats)
@@ -298,7 +302,8 @@ class Scene:
         carried onto them through the mesh."""
         group = _Group(key, spheres, labels=labels)
         report = DeformReport()
-        region = build_region(self._prep, spheres, self._options_for(spheres), report, work.timings, labels)
+        maps = self._maps if any(not s.on for s in spheres) else None  # only where a force moved
+        region = build_region(self._prep, spheres, self._options_for(spheres), report, work.timings, labels, maps)
         group.unmoved, group.warnings = list(report.skipped), list(report.warnings)
         group.follow, group.followed = region.follow, list(report.followed)
         for proxy in region.grids:

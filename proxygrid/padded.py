@@ -1,0 +1,144 @@
+"""A moving force's flattening, reused (issue 16): a patch padded around the force is flattened
+once, and while the force's region (its own sphere and its wake) stays inside that patch, each
+frame's cut region takes its (u,v) from the padded map instead of being flattened again.
+
+The padded patch is the piece of the surface inside a ball about the pushing forces, wider than
+their region (and its wake) by PAD_MARGIN deformation radii, cut there and flattened as the
+projection asks (`proxygrid.flatten.piece.flatten_piece`). A frame's region is cut at its own
+edge as always (`proxygrid.cut`); its vertices read their (u,v) off the padded map, its cut points
+by interpolation along their edges (exact for the piecewise-linear map); it is centred on the
+forces, made to keep the 3D area of the part inside (as `flatten_piece` does) and handed to the
+grid stage as a `FlatPiece`. The restriction of a one-to-one map is one-to-one, so no fold check
+is needed; a region that leaves the padded patch (a vertex or cut point without (u,v)) gets a new
+padded patch about the forces where they are. Only the padded map's rotation is kept from when it
+was made (u follows the u axis at the force's place then): the grid carries the surface's metric,
+so the dent does not depend on it.
+
+A scene uses this only for a group with a wake (a force that moved); a force held in place, and
+`proxygrid.deform`, flatten their own region exactly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+from ._errors import ProxygridError
+from ._tolerances import PAD_KEEP, PAD_MARGIN
+from .cut import Cut, cut_piece
+from .flatten.geometry import mean_normal, patch_geometry, scatter
+from .flatten.piece import FlatPiece, anchor_of, carry_past_cuts, flatten_piece, inside_scale
+from .flatten.place import place
+from .registry import DEFAULT_FORCE_KIND, PROJECTIONS, REGIONS
+from .select import PreparedMesh, select
+
+
+@dataclass(eq=False)
+class _Padded:
+    """One padded map: the welded vertices it gives (u,v) to (sorted), their (u,v), its ball."""
+
+    ids: np.ndarray
+    uv: np.ndarray
+    center: np.ndarray
+    radius: float
+    method: str
+    used: int = 0
+
+
+class PaddedMaps:
+    """The padded maps a scene keeps (at most PAD_KEEP, the least recently used dropped), and how
+    many were made and reused (``made``, ``reused``)."""
+
+    def __init__(self, prep: PreparedMesh, *, projection: str, region: str, u_axis: np.ndarray | None):
+        self.prep, self.projection, self.region, self.u_axis = prep, projection, region, u_axis
+        self.maps: list[_Padded] = []
+        self.made = self.reused = 0
+        self._clock = 0
+
+    def applies(self) -> bool:
+        """Whether the region kind and projection are ones this reuses (a sphere region, a map
+        computed on the part inside)."""
+        return not REGIONS[self.region].square and PROJECTIONS[self.projection].cut
+
+    def flat_for(self, cut: Cut, states: Sequence[Any]) -> FlatPiece | None:
+        """The cut region's `FlatPiece` read off a padded map (made first when none holds the
+        region); None where this does not apply (the caller flattens the region itself)."""
+        if not self.applies() or cut.split is None:
+            return None
+        self._clock += 1
+        for entry in sorted(self.maps, key=lambda e: -e.used):
+            flat = _restricted(entry, cut, states, self.u_axis)
+            if flat is not None:
+                entry.used = self._clock
+                self.reused += 1
+                return flat
+        entry = self._make(cut, states)
+        if entry is None:
+            return None
+        entry.used = self._clock
+        self.maps = sorted(self.maps + [entry], key=lambda e: -e.used)[:PAD_KEEP]
+        return _restricted(entry, cut, states, self.u_axis)
+
+    def _make(self, cut: Cut, states: Sequence[Any]) -> _Padded | None:
+        """A padded map about the forces, wide enough for the region's every shape."""
+        center = anchor_of(states, cut.shapes)
+        radius = max(s.deform_radius for s in states)
+        reach = max(max(np.linalg.norm(sh.a - center), np.linalg.norm(sh.b - center)) + sh.radius
+                    for sh in cut.shapes)
+        pusher = next((s for s in states if s.on), states[0])
+        ball = pusher._replace(center=center, deform_radius=float(reach + PAD_MARGIN * radius), end=None,
+                               kind=DEFAULT_FORCE_KIND)
+        selection = select(self.prep, [ball], self.region)
+        inside = cut.piece.vertices[cut.piece.inside]
+        best, best_count = None, 0
+        for piece in selection.pieces:
+            count = int(np.isin(inside, piece.vertices, assume_unique=True).sum())
+            if count > best_count:
+                best, best_count = piece, count
+        if best is None or best_count < inside.size:
+            return None
+        try:
+            padded = cut_piece(self.prep, best, selection.shapes, projection=self.projection, region=self.region)
+            flat = flatten_piece(padded, [ball], projection=self.projection, region=self.region,
+                                 u_axis=self.u_axis)
+        except ProxygridError:  # the padded patch folds or is singular: the region is flattened itself
+            return None
+        uv = flat.lift_uv[: padded.n_real].copy()
+        uv[~best.inside] = np.nan  # outside the padded ball: carried past the cut, not a map
+        self.made += 1
+        return _Padded(best.vertices, uv, center, float(ball.deform_radius), flat.method)
+
+
+def _restricted(entry: _Padded, cut: Cut, states: Sequence[Any], u_axis: np.ndarray | None) -> FlatPiece | None:
+    """The cut region's FlatPiece from one padded map, or None if the region leaves it."""
+    ids = cut.piece.vertices
+    pos = np.minimum(np.searchsorted(entry.ids, ids), len(entry.ids) - 1)
+    found = entry.ids[pos] == ids
+    uv = np.full((len(ids), 2), np.nan)
+    uv[found] = entry.uv[pos[found]]
+    lift = cut.values() @ uv  # NaN where a cut point's edge leaves the padded map
+    faces = cut.faces
+    q = lift[faces]
+    if not np.isfinite(q).all():
+        return None
+    d1, d2 = q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]
+    signed = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+    if signed.sum() < 0:  # as `flatten`: the map keeps the faces' own orientation
+        lift[:, 1] = -lift[:, 1]
+        signed = -signed
+    faces = np.where((signed < 0)[:, None], faces[:, [0, 2, 1]], faces)  # a face wound against the rest
+    try:
+        patch = patch_geometry(cut.points, faces)
+        normal = mean_normal(patch)
+        at = place(patch, lift[patch.used], anchor_of(states, cut.shapes), normal, u_axis)
+    except ProxygridError:
+        return None
+    lift = scatter(patch, len(cut.points), at.uv)
+    # the part inside keeps its 3D area, whatever the map (a padded map's scale in the region's
+    # middle can be far from 1: a conformal map of a wider cap shrinks its middle)
+    lift = lift * inside_scale(cut.points, faces, lift)
+    n = cut.n_real
+    lift = carry_past_cuts(cut.split, lift, n)
+    return FlatPiece(lift[:n], lift, faces, cut.points, cut.values(), normal, entry.method)
