@@ -138,3 +138,10 @@ PAD_MARGIN = 0.5
 region (and wake) when it is made; it is reused while the region stays inside it."""
 PAD_KEEP = 4
 """A scene keeps at most this many padded maps (the least recently used dropped)."""
+WAKE_SHAPES = 4
+"""A moving force's wake keeps its newest WAKE_SHAPES - 1 regions as they are and merges the older ones
+into capsules that hold them (`proxygrid.wake`): one along a straight path, so a frame's region test and
+grid do not grow with the frames already run (regions that allow segments)."""
+WAKE_MERGE_TOL = 1e-4
+"""A merged wake capsule is at most this much wider than the widest region it holds (a curved path
+gets one capsule per stretch whose sagitta stays within it)."""

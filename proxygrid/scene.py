@@ -294,7 +294,7 @@ class Scene:
         ) > tol
         if not moving.any():
             return []
-        return wake(self._spheres, self._prep.vertices[ids[moving]], current)
+        return wake(self._spheres, self._prep.vertices[ids[moving]], current, merge=REGIONS[self.region].segments)
 
     def _build_group(self, key: tuple, spheres: list[ForceState], labels: list[int | None], mat,
                      work: _Work) -> _Group:
