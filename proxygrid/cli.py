@@ -31,6 +31,7 @@ from solver.stepper import SCHEMES
 
 from ._errors import ProxygridError
 from .cli_commands import DEMO_OUT, cmd_demo, cmd_deform, cmd_run
+from .cli_render import glue_axis_values
 from .cli_options import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,
@@ -58,7 +59,7 @@ from .registry import (
     kinds_with,
     projection_names,
 )
-from .render_options import SPHERE_STYLES
+from .render_options import COLORINGS, FRAMINGS, SPHERE_STYLES, UP_CHOICES
 from .scenefile import FORMATS
 
 __all__ = ["CommandError", "build_parser", "main"]
@@ -118,6 +119,19 @@ def _render_options(parser: argparse.ArgumentParser, *, demo: bool = False) -> N
                        help="draw the mesh only")
     group.add_argument("--sphere-style", choices=SPHERE_STYLES,
                        help=f"how the force and deformation spheres are drawn (default {SPHERE_STYLES[0]})")
+    _picture_options(group)
+
+
+def _picture_options(group: argparse._ArgumentGroup) -> None:
+    """The model's up axis, the framing and the coloring (issue 18)."""
+    group.add_argument("--up", choices=UP_CHOICES, metavar="AXIS",
+                       help="the model's up axis: x, y, z, -x, -y or -z (default y, or z for a model "
+                            "clearly taller along z)")
+    group.add_argument("--view", choices=FRAMINGS,
+                       help="fit: the whole model (default); region: a close-up of the deformation regions")
+    group.add_argument("--color", choices=COLORINGS,
+                       help="displacement: colored by displacement with a scalar bar (default); none: one "
+                            "plain color, the shape shown by its shading")
 
 
 def _force_options(deform: argparse.ArgumentParser) -> None:
@@ -228,7 +242,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     try:
         try:
-            args = parser.parse_args(glue_negative_values(sys.argv[1:] if argv is None else argv))
+            args = parser.parse_args(glue_negative_values(glue_axis_values(sys.argv[1:] if argv is None else argv)))
         except SystemExit as exit_:  # --help
             return int(exit_.code or 0)
         if args.version:

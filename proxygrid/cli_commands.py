@@ -124,7 +124,7 @@ def _render_request(args: argparse.Namespace, from_file: dict[str, Any]) -> Any:
     from .render_options import RenderOptions
 
     flags = {"size": args.size, "background": args.background, "camera": args.camera, "overlays": args.overlays,
-             "sphere_style": args.sphere_style}
+             "sphere_style": args.sphere_style, "up": args.up, "view": args.view, "color": args.color}
     values = {**from_file, **{k: v for k, v in flags.items() if v is not None}}
     try:
         return RenderOptions(**values).checked()

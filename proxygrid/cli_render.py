@@ -19,6 +19,24 @@ from .cli_report import progress, record
 GRID_KEYS = ("grids", "grid_displacement")
 
 
+def glue_axis_values(argv: list[str] | tuple[str, ...]) -> list[str]:
+    """'--up -z' -> '--up=-z' (argparse would read '-z' as an option)."""
+    out: list[str] = []
+    args = list(argv)
+    i = 0
+    while i < len(args):
+        if args[i] == "--":
+            out.extend(args[i:])
+            break
+        if args[i] == "--up" and i + 1 < len(args) and args[i + 1] in ("-x", "-y", "-z"):
+            out.append(f"--up={args[i + 1]}")
+            i += 2
+            continue
+        out.append(args[i])
+        i += 1
+    return out
+
+
 def check_movie_tools(movie: Path) -> None:
     """A clear one-line error before any work when the movie extra is missing."""
     import importlib.util

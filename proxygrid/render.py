@@ -22,14 +22,14 @@ from __future__ import annotations
 
 import os
 import time
-from typing import Callable, Iterable, Sequence
+from typing import Any, Callable, Iterable, Sequence
 
 from ._errors import ProxygridError
-from .render_camera import camera_position, push_directions
+from .render_camera import camera_position, model_up, push_directions
 from .render_options import OVERLAYS, SPHERE_STYLES, VIEWS, RenderOptions
 from .render_pictures import FrameLabel, frame_path, image_targets, text_color, write_movie
 from .render_sequence import RenderSummary, render_sequence, shots, survey
-from .render_stage import MeshView, Stage
+from .render_stage import MeshView, Stage, frame_width
 from .scene import Frame, Scene
 
 __all__ = [
@@ -60,6 +60,18 @@ def check_options(options: RenderOptions) -> RenderOptions:
     except KeyError:
         raise ProxygridError(f"cmap={options.cmap!r}: not a matplotlib colormap name") from None
     return options
+
+
+def _camera_and_colors(todo: Any, view: MeshView, options: RenderOptions) -> tuple[list, tuple[float, float]]:
+    """The sequence's one camera (framed on the model or on the regions) and its color range."""
+    explicit = not isinstance(options.camera, str)
+    points, top = survey(todo, view.surface, options.overlays, full=not explicit or options.clim is None,
+                         region=options.view == "region")
+    colors = options.clim if options.clim is not None else (0.0, top if top > 0 else 1.0)
+    directions = push_directions(todo.scene.forces, view.surface) if options.camera == "auto" else ()
+    camera = camera_position(points, options.camera, options.size, directions=directions,
+                             up=model_up(view.surface.rest, options.up), width=frame_width(options))
+    return camera, colors
 
 
 def render_frames(
@@ -126,11 +138,7 @@ def render_frames(
     name = todo.scene.mesh.name if name is None else str(name)
     targets = image_targets(out_dir, name, todo.numbers, paths, overwrite)
     view = MeshView(todo.scene.mesh)
-    explicit = not isinstance(options.camera, str)
-    points, top = survey(todo, view.surface, options.overlays, full=not explicit or options.clim is None)
-    colors = options.clim if options.clim is not None else (0.0, top if top > 0 else 1.0)
-    directions = push_directions(todo.scene.forces, view.surface) if options.camera == "auto" else ()
-    camera = camera_position(points, options.camera, options.size, directions=directions)
+    camera, colors = _camera_and_colors(todo, view, options)
     ink = text_color(options.background)
     stage = Stage(options, view, colors, camera, ink)
     label = FrameLabel(ink, options.size[1]) if options.frame_label else None
@@ -139,5 +147,6 @@ def render_frames(
                                   on_frame=on_frame)
     finally:
         stage.close()
+    summary.camera = camera
     summary.seconds = time.perf_counter() - t_start
     return summary

@@ -1,6 +1,14 @@
 """The camera of a rendered sequence: one for the whole sequence, framed on every frame's bounds.
 
-Plain numpy (no pyvista): a camera is (position, focal point, up), three 3-tuples of floats.
+Plain numpy and scipy (no pyvista): a camera is (position, focal point, up), three 3-tuples of floats.
+
+- The model stands upright: its up axis is the one given (``up="z"``, ``"-y"``, ...) or, by default,
+  `model_up`: +y, the de-facto convention of OBJ and PLY files (neither format records one), unless
+  the bounding box is clearly taller along z (then +z, the convention of CAD and z-up tools).
+- "auto" looks at it in a three-quarter view from the side the forces push on, from a little above;
+  the named views (`VIEWS`, written for +y up) are turned with the up axis.
+- `frame` places the camera so the points to show fill the picture: their projection is centred,
+  not their bounding box's centre, so an off-centre model is not pushed to one side.
 """
 
 from __future__ import annotations
@@ -12,55 +20,156 @@ import numpy as np
 
 from ._tolerances import FRAME_SCALE_FLOOR
 from .registry import FORCE_KINDS
-from .render_options import VIEWS
+from .render_options import UP_AXES, VIEWS
 
-__all__ = ["AUTO_TILT", "AUTO_TURN", "FRAME_MARGIN", "FRAME_WIDTH", "auto_view", "camera_position",
-           "push_directions"]
+__all__ = ["AUTO_ELEVATION", "AUTO_TURN", "FRAME_MARGIN", "FRAME_WIDTH", "UP_Z_RATIO", "auto_view",
+           "camera_position", "frame", "model_up", "push_directions", "up_rotation"]
 
-#: The auto camera: this far (degrees) off the forces' mean direction, and turned this far around it.
-AUTO_TILT, AUTO_TURN = 50.0, 30.0
-#: The part of the image's width the mesh is framed in (the scalar bar takes the right side).
+#: The auto camera: turned this far (degrees) around the up axis from the side the forces push on (a
+#: three-quarter view), and raised between these elevations (degrees above the horizon).
+AUTO_TURN = 35.0
+AUTO_ELEVATION = (20.0, 45.0)
+#: With no force, or a force along the up axis, the auto camera looks from this elevation.
+AUTO_DEFAULT_ELEVATION = 25.0
+#: A force is "along the up axis" when its horizontal part is below this fraction of its length.
+VERTICAL_PUSH = 0.3
+#: The part of the image's width the mesh is framed in when the scalar bar takes the right side.
 FRAME_WIDTH = 0.78
-#: Margin around the framed bounds, a fraction of the picture.
+#: Margin around the framed points, a fraction of the picture on each side.
 FRAME_MARGIN = 0.05
 #: The camera stands at least this fraction of the bounds' diagonal beyond the nearest point.
 NEAR_MARGIN = 0.05
 #: VTK's default vertical view angle, degrees.
 VIEW_ANGLE = 30.0
+#: `model_up` takes +z only when the bounding box is this many times taller along z than along y.
+UP_Z_RATIO = 1.2
+#: Bisection steps of `frame` (each halves an interval; 48 is well below float resolution).
+FRAME_STEPS = 48
 
 
-def auto_view(directions: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """The direction from the focal point to the camera and the up vector of the "auto" camera.
+def model_up(vertices: np.ndarray, up: str | None = None) -> np.ndarray:
+    """The model's up axis, a unit world axis: ``up`` ("x", "-z", ...), or by default +y unless the
+    bounding box's z extent exceeds its y extent UP_Z_RATIO times (then +z)."""
+    if up is not None:
+        sign = -1.0 if up.startswith("-") else 1.0
+        return sign * np.eye(3)[UP_AXES.index(up.lstrip("+-"))]
+    extent = np.ptp(np.asarray(vertices, dtype=float), axis=0) if len(vertices) else np.ones(3)
+    return np.eye(3)[2] if extent[2] > UP_Z_RATIO * extent[1] else np.eye(3)[1]
 
-    From the side the forces push from, AUTO_TILT degrees off their mean direction and turned
-    AUTO_TURN degrees around it, with the world's y (else z, else x) as far up the picture as it goes
-    (so a sheet pushed along -z is seen from its front edge, its far edge at the top).
+
+def up_rotation(up: np.ndarray) -> np.ndarray:
+    """The rotation taking +y to ``up`` (a unit world axis) and keeping a right-handed frame: the
+    named views, written for +y up, turned for the model's up."""
+    up = np.asarray(up, dtype=float)
+    if up[1] > 0.5:
+        return np.eye(3)
+    if up[1] < -0.5:
+        return np.diag([1.0, -1.0, -1.0])
+    # a quarter turn about the axis y x up
+    axis = np.cross([0.0, 1.0, 0.0], up)
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + k + k @ k
+
+
+def auto_view(directions: Sequence[np.ndarray], up: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The direction from the focal point to the camera, and the picture's up (``up``), of "auto".
+
+    The camera stands on the side the forces push on (against their mean direction), turned
+    AUTO_TURN degrees around the up axis for a three-quarter view, and raised by the forces' own
+    elevation held within AUTO_ELEVATION; with no force, or one along the up axis, it looks from the
+    front-right three-quarter (the "iso" side) at AUTO_DEFAULT_ELEVATION.
     """
+    up = np.asarray(up, dtype=float)
     d = np.sum(directions, axis=0) if len(directions) else np.zeros(3)
-    if not np.linalg.norm(d) > 0:
-        direction, up = (np.asarray(x, dtype=float) for x in VIEWS["iso"])
-        return direction / np.linalg.norm(direction), up
-    d = d / np.linalg.norm(d)
-    for axis in (1, 2, 0):
-        up = np.eye(3)[axis]
-        if abs(up @ d) < 0.9:
-            break
-    up = up - (up @ d) * d
-    up /= np.linalg.norm(up)
-    side = np.cross(d, up)
-    turn, tilt = math.radians(AUTO_TURN), math.radians(AUTO_TILT)
-    across = math.cos(turn) * up + math.sin(turn) * side  # the horizontal direction the camera looks along
-    view = -math.cos(tilt) * d - math.sin(tilt) * across
-    screen_up = -math.sin(tilt) * d + math.cos(tilt) * across
-    return view, screen_up / np.linalg.norm(screen_up)
+    toward = -d / np.linalg.norm(d) if np.linalg.norm(d) > 0 else np.zeros(3)
+    horizontal = toward - (toward @ up) * up
+    if np.linalg.norm(horizontal) > VERTICAL_PUSH:
+        base = horizontal / np.linalg.norm(horizontal)
+        turn = math.radians(AUTO_TURN)
+        base = math.cos(turn) * base + math.sin(turn) * np.cross(up, base)
+        low, high = AUTO_ELEVATION
+        elevation = math.radians(min(max(math.degrees(math.asin(float(np.clip(toward @ up, -1, 1)))), low), high))
+    else:
+        iso = up_rotation(up) @ np.array([1.0, 0.0, 1.0])
+        base = iso / np.linalg.norm(iso)
+        # pushed down from above: look from higher up
+        elevation = math.radians(AUTO_ELEVATION[1] if toward @ up > 0.5 else AUTO_DEFAULT_ELEVATION)
+    view = math.cos(elevation) * base + math.sin(elevation) * up
+    return view / np.linalg.norm(view), up
 
 
-def camera_position(points: np.ndarray, camera: Any, size: tuple[int, int],
-                    directions: Sequence[np.ndarray] = ()) -> list[tuple[float, ...]]:
+def _extreme_points(points: np.ndarray) -> np.ndarray:
+    """The vertices of the points' convex hull (a projection's extremes are among them), or all."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    if len(points) < 16:
+        return points
+    try:
+        return points[ConvexHull(points).vertices]
+    except (QhullError, ValueError):  # flat or degenerate: every point
+        return points
+
+
+def _centre(x: np.ndarray, depth: np.ndarray) -> tuple[float, float]:
+    """(offset, half extent): the lateral offset o that centres the tangents (x - o) / depth, and
+    their largest absolute value once centred (bisection: their max + min falls as o grows)."""
+    lo, hi = float(x.min()), float(x.max())
+    for _ in range(FRAME_STEPS):
+        mid = (lo + hi) / 2
+        t = (x - mid) / depth
+        if t.max() + t.min() > 0:
+            lo = mid
+        else:
+            hi = mid
+    o = (lo + hi) / 2
+    return o, float(np.max(np.abs((x - o) / depth)))
+
+
+def frame(points: np.ndarray, direction: np.ndarray, up: np.ndarray, size: tuple[int, int],
+          width: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """(focal point, camera position) looking along -``direction`` at which ``points`` fill the
+    picture: centred in it, within ``width`` of its width and FRAME_MARGIN of it on each side.
+
+    Parameters
+    ----------
+    points : (k, 3) float
+    direction : (3,) float
+        Unit, from the focal point toward the camera.
+    up : (3,) float
+        Unit, across ``direction``.
+    size : (width, height)
+        The picture, pixels.
+    width : float
+        The fraction of the picture's width the points may use (the rest holds a scalar bar).
+    """
+    pts = _extreme_points(np.asarray(points, dtype=float))
+    right = np.cross(up, direction)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    c0 = (lo + hi) / 2
+    rel = pts - c0
+    x, y, z = rel @ right, rel @ up, rel @ direction
+    scale = max(float(np.linalg.norm(hi - lo)), FRAME_SCALE_FLOOR)
+    tan_v = math.tan(math.radians(VIEW_ANGLE) / 2) * (1 - 2 * FRAME_MARGIN)
+    tan_h = math.tan(math.radians(VIEW_ANGLE) / 2) * size[0] / size[1] * (width - 2 * FRAME_MARGIN)
+    near = float(z.max()) + NEAR_MARGIN * scale
+    lo_d, hi_d = near, near + 4 * scale / min(tan_h, tan_v) + scale
+    for _ in range(FRAME_STEPS):
+        mid = (lo_d + hi_d) / 2
+        ex, ey = _centre(x, mid - z)[1], _centre(y, mid - z)[1]
+        if ex <= tan_h and ey <= tan_v:
+            hi_d = mid
+        else:
+            lo_d = mid
+    distance = hi_d
+    ox, oy = _centre(x, distance - z)[0], _centre(y, distance - z)[0]
+    focal = c0 + ox * right + oy * up
+    return focal, focal + distance * direction
+
+
+def camera_position(points: np.ndarray, camera: Any, size: tuple[int, int], *,
+                    directions: Sequence[np.ndarray] = (), up: np.ndarray | None = None,
+                    width: float = FRAME_WIDTH) -> list[tuple[float, ...]]:
     """(position, focal point, up) for a named view framed on ``points``, or the camera as given.
-
-    A named view looks at the center of the points' bounds from the distance at which every point
-    fits in the picture (FRAME_WIDTH of its width, FRAME_MARGIN around).
 
     Parameters
     ----------
@@ -72,30 +181,24 @@ def camera_position(points: np.ndarray, camera: Any, size: tuple[int, int],
         The picture, pixels.
     directions : sequence of (3,) float
         The forces' push directions, for "auto".
+    up : (3,) float, optional
+        The model's up axis (default +y).
+    width : float
+        The fraction of the picture's width the points are framed in (FRAME_WIDTH beside a scalar bar).
     """
     if not isinstance(camera, str):
         return [tuple(float(c) for c in x) for x in camera]
+    up = np.array([0.0, 1.0, 0.0]) if up is None else np.asarray(up, dtype=float)
     if camera == "auto":
-        direction, up = auto_view(directions)
+        direction, screen_up = auto_view(directions, up)
     else:
-        direction, up = (np.asarray(x, dtype=float) for x in VIEWS[camera])
+        turn = up_rotation(up)
+        direction, screen_up = (turn @ np.asarray(x, dtype=float) for x in VIEWS[camera])
         direction = direction / np.linalg.norm(direction)
-    up = up - (up @ direction) * direction
-    up /= np.linalg.norm(up)
-    right = -np.cross(direction, up)  # direction points at the camera: right = up x (-direction)
-    lo, hi = points.min(axis=0), points.max(axis=0)
-    focal = (lo + hi) / 2
-    corners = points - focal
-    scale = max(float(np.linalg.norm(hi - lo)), FRAME_SCALE_FLOOR)
-    tan_v = math.tan(math.radians(VIEW_ANGLE) / 2) * (1 - 2 * FRAME_MARGIN)
-    tan_h = math.tan(math.radians(VIEW_ANGLE) / 2) * size[0] / size[1] * (FRAME_WIDTH - 2 * FRAME_MARGIN)
-    toward = corners @ direction
-    distance = max(
-        float(np.max(toward + np.abs(corners @ right) / tan_h)),
-        float(np.max(toward + np.abs(corners @ up) / tan_v)),
-        float(np.max(toward)) + NEAR_MARGIN * scale,
-    )
-    return [tuple(focal + distance * direction), tuple(focal), tuple(up)]
+    screen_up = screen_up - (screen_up @ direction) * direction
+    screen_up /= np.linalg.norm(screen_up)
+    focal, position = frame(points, direction, screen_up, size, width)
+    return [tuple(map(float, position)), tuple(map(float, focal)), tuple(map(float, screen_up))]
 
 
 def push_directions(forces: Sequence[Any], surface: Any) -> list[np.ndarray]:

@@ -15,7 +15,8 @@ from typing import Any, Literal
 from ._errors import ProxygridError
 from ._tolerances import UP_SIGHT_TOL
 
-__all__ = ["CAMERAS", "OVERLAYS", "SPHERE_STYLES", "VIEWS", "RenderOptions", "parse_camera", "parse_size"]
+__all__ = ["CAMERAS", "COLORINGS", "FRAMINGS", "OVERLAYS", "SPHERE_STYLES", "UP_AXES", "UP_CHOICES", "VIEWS",
+           "RenderOptions", "check_up", "parse_camera", "parse_size"]
 
 #: Named views: the direction from the focal point to the camera, and the up vector.
 VIEWS: dict[str, tuple[tuple[float, float, float], tuple[float, float, float]]] = {
@@ -33,6 +34,13 @@ CAMERAS = ("auto", *VIEWS)
 OVERLAYS = ("spheres", "arrow", "grid")
 #: How the force and deformation spheres are drawn.
 SPHERE_STYLES = ("wire", "translucent")
+#: The world axes a model's up may be (``up="z"``, or ``"-z"`` for the opposite way).
+UP_AXES = ("x", "y", "z")
+UP_CHOICES = (*UP_AXES, *(f"-{a}" for a in UP_AXES))
+#: What the camera frames: the whole model ("fit") or the deformation regions, a close-up ("region").
+FRAMINGS = ("fit", "region")
+#: How the surface is colored: by displacement magnitude (with a scalar bar), or one plain color.
+COLORINGS = ("displacement", "none")
 #: The largest picture side, pixels.
 MAX_SIDE = 8192
 
@@ -53,9 +61,17 @@ class RenderOptions:
     clim : (low, high), optional
         Displacement color range (default 0 to the largest displacement of the sequence).
     camera : str or (position, focal point, up)
-        "auto" (default: from the side the forces push from, 50 degrees off their mean direction,
-        y up where it can be), a named view (`VIEWS`), both framed on the bounds of every frame, or
-        an explicit camera; fixed over the whole sequence.
+        "auto" (default: a three-quarter view from the side the forces push on, from a little above,
+        the model upright), a named view (`VIEWS`, turned with ``up``), both framed on every frame,
+        or an explicit camera; fixed over the whole sequence.
+    up : str, optional
+        The model's up axis, one of `UP_CHOICES` ("y", "-z", ...); default: +y, or +z when the model
+        is clearly taller along z (`proxygrid.render_camera.model_up`). Not used by an explicit camera.
+    view : {"fit", "region"}
+        Frame the whole model (default) or the deformation regions (a close-up).
+    color : {"displacement", "none"}
+        Color the surface by displacement magnitude (default, with the scalar bar) or one plain
+        color, so that only its shading shows the shape.
     overlays : subset of OVERLAYS
         The force locator: deformation and force spheres, the force arrow; "grid" the proxy grids
         as solved. () for none.
@@ -70,6 +86,9 @@ class RenderOptions:
     cmap: str = "YlGnBu"
     clim: tuple[float, float] | None = None
     camera: Any = "auto"  # a name in CAMERAS or (position, focal point, up)
+    up: str | None = None
+    view: Literal["fit", "region"] = "fit"
+    color: Literal["displacement", "none"] = "displacement"
     overlays: tuple[str, ...] = ("spheres", "arrow")
     sphere_style: Literal["wire", "translucent"] = "wire"
     smooth_shading: bool = True
@@ -87,6 +106,9 @@ class RenderOptions:
             camera=check_camera(self.camera),
             overlays=check_overlays(self.overlays),
             sphere_style=check_choice("sphere_style", self.sphere_style, SPHERE_STYLES),
+            up=check_up(self.up),
+            view=check_choice("view", self.view, FRAMINGS),
+            color=check_choice("color", self.color, COLORINGS),
         )
 
 
@@ -96,6 +118,15 @@ def check_choice(name: str, value: Any, choices: tuple[str, ...]) -> str:
     if value not in choices:
         raise ProxygridError(f"{name}={value!r}: expected one of {', '.join(choices)}")
     return value
+
+
+def check_up(up: Any) -> str | None:
+    """None, or an axis name of UP_CHOICES ("+y" is read as "y")."""
+    if up is None:
+        return None
+    if isinstance(up, str) and up.strip().lower().lstrip("+") in UP_CHOICES:
+        return up.strip().lower().lstrip("+")
+    raise ProxygridError(f"up={up!r}: expected one of {', '.join(UP_CHOICES)}")
 
 
 def check_size(size: Any) -> tuple[int, int]:

@@ -17,7 +17,7 @@ from ._tolerances import CAPSULE_LENGTH_TOL, PLACEHOLDER_RADIUS
 from .registry import FORCE_KINDS
 from .topology import vertex_normals
 
-__all__ = ["Overlays", "Surface", "overlay_reach", "radial_spots", "segment"]
+__all__ = ["Overlays", "Surface", "overlay_reach", "radial_spots", "segment", "sphere_points"]
 
 #: The force arrow: its length in deformation radii, and shaft radius, tip radius and tip length in
 #: arrow lengths.
@@ -32,6 +32,20 @@ RADIAL_ARROW = {"shaft_radius": 0.06, "tip_radius": 0.18, "tip_length": 0.4, "sh
 #: translucent opacity).
 SPHERES = (("deform", "deform_radius", "dimgray", 24, 0.45, 0.12),
            ("force", "force_radius", "red", 16, 0.7, 0.3))
+
+
+#: Points on the unit sphere (a Fibonacci spiral) whose scaled copies stand for a sphere overlay when
+#: the camera is framed: its silhouette from any side stays within a few per cent of their hull.
+SPHERE_SAMPLES = 96
+
+
+def sphere_points(n: int = SPHERE_SAMPLES) -> np.ndarray:
+    """(n, 3) points spread evenly over the unit sphere."""
+    k = np.arange(n) + 0.5
+    z = 1 - 2 * k / n
+    phi = np.pi * (1 + 5**0.5) * k
+    r = np.sqrt(1 - z**2)
+    return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
 
 
 class Surface:
@@ -131,7 +145,7 @@ def overlay_reach(s: Any, overlays: Sequence[str], surface: Surface) -> list[np.
     reach = []
     ends = segment(s)
     if "spheres" in overlays:
-        reach += [np.asarray(e) + s.deform_radius * np.vstack([np.eye(3), -np.eye(3)]) for e in ends]
+        reach += [np.asarray(e) + s.deform_radius * sphere_points() for e in ends]
     if "arrow" in overlays:
         if FORCE_KINDS[s.kind].along_normal:
             n = surface.mean_normal(s.center, s.force_radius)

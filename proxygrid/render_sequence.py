@@ -34,6 +34,7 @@ class RenderSummary:
     copied: int = 0
     seconds: float = 0.0
     status: list[str] = field(default_factory=list)
+    camera: list[tuple[float, ...]] | None = None  # (position, focal point, up) of every frame
 
     def add(self, target: Path, status: str) -> None:
         """Count image ``target``, "rendered" or "copied"."""
@@ -50,6 +51,7 @@ class RenderSummary:
             "rendered": self.rendered,
             "copied": self.copied,
             "seconds": self.seconds,
+            "camera": self.camera,
         }
 
 
@@ -77,17 +79,22 @@ def shots(frames: Scene | Iterable[Frame], scene: Scene | None, first: int | Non
     return Shots(scene, [f.number for f in held], lambda: iter(held))
 
 
-def survey(shots: Shots, surface: Surface, overlays: Sequence[str], full: bool) -> tuple[np.ndarray, float]:
+def survey(shots: Shots, surface: Surface, overlays: Sequence[str], full: bool,
+           region: bool = False) -> tuple[np.ndarray, float]:
     """(points to frame the camera on, the largest displacement of the sequence).
 
     The rest mesh (at most FIT_POINTS of it) and, when ``full``, every vertex any frame moves (a
     seeded sample) and the points its overlays reach; without ``full`` no frame is computed and the
-    largest displacement is 0.
+    largest displacement is 0. With ``region`` (a close-up), the deformation regions only: the
+    moved vertices and the reach of the deformation spheres and the overlays (the rest mesh when
+    no force is ever on).
     """
     rest = surface.rest
     rng = np.random.default_rng(0)
     pick = rng.choice(len(rest), FIT_POINTS, replace=False) if len(rest) > FIT_POINTS else slice(None)
     fit = [rest[pick]]
+    near: list[np.ndarray] = []
+    reach_of = tuple(dict.fromkeys(("spheres", *overlays))) if region else overlays
     top = 0.0
     if full:
         for fr in shots.sequence():
@@ -97,12 +104,14 @@ def survey(shots: Shots, surface: Surface, overlays: Sequence[str], full: bool) 
                 top = max(top, float(d[moved].max()))
                 if moved.size > FIT_POINTS // 10:
                     moved = rng.choice(moved, FIT_POINTS // 10, replace=False)
-                fit.append(np.asarray(fr.vertices)[moved])
+                near.append(np.asarray(fr.vertices)[moved])
             for f in shots.scene.forces:
                 st = f.at(fr.number)
                 if st.on:
-                    fit.extend(overlay_reach(st, overlays, surface))
-    return np.concatenate(fit), top
+                    near.extend(overlay_reach(st, reach_of, surface))
+    if region and near:
+        return np.concatenate(near), top
+    return np.concatenate(fit + near), top
 
 
 def _plain(states: Sequence[Any]) -> list[tuple]:

@@ -5,6 +5,15 @@ The plotter is made off-screen. On a machine with no display (no ``DISPLAY``), V
 window is chosen while the plotter is made, so rendering needs no X server and prints no warning
 about one (set ``VTK_DEFAULT_OPENGL_WINDOW`` yourself to override); the environment is left as it
 was. pyvista is imported when a `Stage` is made.
+
+Set up once: the plotter of a finished sequence is cleared and kept (`SPARE`), and the next
+sequence of the same process draws in it, so only a process's first sequence pays for the render
+window, its OpenGL context and the shaders (`warm_up` pays it ahead, off the critical path).
+
+Lighting that shows shape: one key light above and to the left of the camera, a weak fill light from
+the lower right, a little ambient light and a specular highlight (`LIGHTS`, `MATERIAL`), with smooth
+shading from the deformed mesh's own normals: a dent shades as a dent even with no color map
+(``color="none"``: the plain `PLAIN_COLOR`).
 """
 
 from __future__ import annotations
@@ -19,13 +28,59 @@ from .render_camera import FRAME_WIDTH
 from .render_options import RenderOptions
 from .render_overlays import Overlays, Surface
 
-__all__ = ["MeshView", "Stage"]
+__all__ = ["LIGHTS", "MATERIAL", "PLAIN_COLOR", "MeshView", "Stage", "frame_width", "warm_up"]
 
 #: The environment variable VTK reads, when it makes a render window, to pick its kind.
 WINDOW_VARIABLE = "VTK_DEFAULT_OPENGL_WINDOW"
 #: The scalar bar's place and look, fractions of the picture.
 SCALAR_BAR = {"vertical": True, "position_x": 0.86, "position_y": 0.18, "height": 0.64, "width": 0.035,
               "fmt": "%.3g", "n_labels": 5}
+#: The lights, in the camera's frame (the camera at +z looking at the origin, y up): (position,
+#: intensity). A key light above and left of the camera, a fill from the lower right.
+LIGHTS = (((-1.0, 1.3, 1.0), 1.0), ((1.2, -0.4, 1.0), 0.35))
+#: The surface's reflectance: ambient, diffuse, specular, specular power.
+MATERIAL = {"ambient": 0.15, "diffuse": 0.85, "specular": 0.3, "specular_power": 30.0}
+#: The surface color with ``color="none"``: a light warm gray, like modelling clay.
+PLAIN_COLOR = "#e4ded4"
+#: Plotters kept for the next sequence (at most one).
+SPARE: list[Any] = []
+
+
+def frame_width(options: RenderOptions) -> float:
+    """The fraction of the picture's width the model is framed in: FRAME_WIDTH beside the scalar bar."""
+    return FRAME_WIDTH if options.scalar_bar and options.color == "displacement" else 1.0
+
+
+def _new_plotter(size: Sequence[int]) -> Any:
+    """An off-screen plotter, the kept one if there is one."""
+    import pyvista as pv
+
+    if SPARE:
+        plotter = SPARE.pop()
+        plotter.window_size = tuple(size)
+        return plotter
+    with _headless():
+        plotter = pv.Plotter(off_screen=True, window_size=tuple(size), lighting="none")
+    # software GL (EGL with no GPU) pays dearly for multisampling: off unless asked for
+    plotter.ren_win.SetMultiSamples(0)
+    return plotter
+
+
+def warm_up() -> None:
+    """Make the render window, its OpenGL context and the shaders of a lit, colored mesh now, and
+    keep the plotter for the next `Stage` (so its first frame costs about what a later one does)."""
+    import pyvista as pv
+
+    if SPARE:
+        return
+    plotter = _new_plotter((64, 64))
+    sphere = pv.Sphere()
+    sphere.point_data["s"] = sphere.points[:, 2]
+    plotter.add_mesh(sphere, scalars="s", show_scalar_bar=False, **MATERIAL)
+    plotter.render()
+    plotter.screenshot(None, return_img=True)
+    plotter.clear()
+    SPARE.append(plotter)
 
 
 class MeshView:
@@ -91,16 +146,17 @@ class Stage:
         import pyvista as pv
 
         self.options, self.view = options, view
-        with _headless():
-            self.plotter = pv.Plotter(off_screen=True, window_size=options.size)
-        # software GL (EGL with no GPU) pays dearly for multisampling: off unless asked for
-        self.plotter.ren_win.SetMultiSamples(0)
+        self.plotter = _new_plotter(options.size)
         if options.anti_aliasing:
             self.plotter.enable_anti_aliasing("ssaa")
         self.plotter.set_background(options.background)
+        for position, intensity in LIGHTS:
+            self.plotter.add_light(pv.Light(position=position, focal_point=(0, 0, 0), intensity=intensity,
+                                            light_type="camera light"))
         self.poly = self._add_mesh(colors, text_color)
         self.plotter.camera_position = camera
-        if options.scalar_bar and isinstance(options.camera, str):
+        self.plotter.camera.SetWindowCenter(0.0, 0.0)
+        if frame_width(options) < 1 and isinstance(options.camera, str):
             # the mesh was framed in the left FRAME_WIDTH of the picture: center it there
             self.plotter.camera.SetWindowCenter(1.0 - FRAME_WIDTH, 0.0)
         self.overlays = Overlays(self.plotter, options.overlays, options.sphere_style, view.surface)
@@ -115,17 +171,19 @@ class Stage:
         poly.point_data["displacement"] = np.zeros(len(rest))
         if o.smooth_shading:
             poly.point_data.active_normals = surface.normals(rest)
-        actor = self.plotter.add_mesh(
-            poly, scalars="displacement", clim=colors, cmap=o.cmap, show_edges=o.show_edges,
-            show_scalar_bar=o.scalar_bar, scalar_bar_args=_bar_arguments(o.size[1], text_color),
-            smooth_shading=False, reset_camera=False,
-        )
-        if o.scalar_bar:
+        colored = o.color == "displacement"
+        look = ({"scalars": "displacement", "clim": colors, "cmap": o.cmap, "show_scalar_bar": o.scalar_bar,
+                 "scalar_bar_args": _bar_arguments(o.size[1], text_color)} if colored else
+                {"color": PLAIN_COLOR, "show_scalar_bar": False})
+        actor = self.plotter.add_mesh(poly, show_edges=o.show_edges, smooth_shading=False, reset_camera=False,
+                                      **MATERIAL, **look)
+        if colored and o.scalar_bar:
             bar = self.plotter.scalar_bars["displacement"]
             bar.SetVerticalTitleSeparation(max(4, o.size[1] // 60))
             bar.UnconstrainedFontSizeOn()
         if o.smooth_shading:
             actor.prop.interpolation = "gouraud"
+        self.actor = actor
         return poly
 
     def draw(self, fr: Any, states: Sequence[Any]) -> np.ndarray:
@@ -141,5 +199,12 @@ class Stage:
         return self.plotter.screenshot(None, return_img=True)
 
     def close(self) -> None:
-        """Free the plotter."""
-        self.plotter.close()
+        """Clear the plotter and keep it for the next sequence (or free it, when one is kept)."""
+        plotter, self.plotter = self.plotter, None
+        if plotter is None:
+            return
+        if SPARE or self.options.anti_aliasing:
+            plotter.close()
+            return
+        plotter.clear()
+        SPARE.append(plotter)

@@ -71,7 +71,7 @@ GRID_KEYS = ("resolution", "spacing", "projection", "region", "u_axis")
 #: The [grid] keys that name a choice, and the names they take.
 GRID_CHOICES = {"projection": projection_names(), "region": tuple(REGIONS)}
 OUTPUT_KEYS = ("dir", "format")
-RENDER_KEYS = ("view", "position", "focal_point", "up", "size", "background", "cmap", "clim", "overlays",
+RENDER_KEYS = ("view", "position", "focal_point", "up", "color", "size", "background", "cmap", "clim", "overlays",
                "sphere_style", "smooth_shading", "show_edges", "scalar_bar", "frame_label", "anti_aliasing")
 _TABLES = {"material": MATERIAL_FIELDS, "force": FORCE_KEYS, "grid": GRID_KEYS, "output": OUTPUT_KEYS,
            "render": RENDER_KEYS}
@@ -456,28 +456,50 @@ class _Reader:
             raise self.fail(key, f"expected true or false, got {_type_name(value)}")
         return value
 
-    def render(self, table: dict[str, Any]) -> dict[str, Any]:
+    def render_camera(self, table: dict[str, Any]) -> dict[str, Any]:
+        """[render]'s camera: ``view`` ("fit", "region" or a camera name), ``up`` (the model's up
+        axis "x", "-z", ...; or, with ``position`` and ``focal_point``, the explicit camera's up
+        vector), ``color``."""
         from . import render_options as ro
 
-        self.check_keys("render", table, RENDER_KEYS)
         out: dict[str, Any] = {}
-        explicit = [k for k in ("position", "focal_point", "up") if k in table]
-        if "view" in table and explicit:
+        explicit = [k for k in ("position", "focal_point") if k in table]
+        if "up" in table and (explicit or not isinstance(table["up"], str)):
+            explicit.append("up")
+        if "view" in table and table["view"] not in ro.FRAMINGS and explicit:
             raise self.fail(f"render.{explicit[0]}", "set either view or position, focal_point and up, not both")
         if explicit and len(explicit) < 3:
-            missing = [k for k in ("position", "focal_point", "up") if k not in table]
+            missing = [k for k in ("position", "focal_point", "up") if k not in explicit]
             raise self.fail(f"render.{missing[0]}", "missing: an explicit camera needs position, focal_point and up")
         if "view" in table:
             view = self.string("render.view", table["view"])
-            if view not in ro.CAMERAS:
-                raise self.fail("render.view", f"expected one of {', '.join(ro.CAMERAS)}, got {view!r}")
-            out["camera"] = view
+            if view not in (*ro.FRAMINGS, *ro.CAMERAS):
+                raise self.fail("render.view", f"expected one of {', '.join((*ro.FRAMINGS, *ro.CAMERAS))}, "
+                                               f"got {view!r}")
+            out["view" if view in ro.FRAMINGS else "camera"] = view
         if explicit:
             camera = [self.vector(f"render.{k}", table[k]) for k in ("position", "focal_point", "up")]
             try:
                 out["camera"] = ro.check_camera(camera)
             except ProxygridError as err:
                 raise self.fail("render.position", _one_line(err).split(": ", 1)[1]) from None
+        elif "up" in table:
+            try:
+                out["up"] = ro.check_up(table["up"])
+            except ProxygridError as err:
+                raise self.fail("render.up", _one_line(err).split(": ", 1)[1]) from None
+        if "color" in table:
+            color = self.string("render.color", table["color"])
+            if color not in ro.COLORINGS:
+                raise self.fail("render.color", f"expected one of {', '.join(ro.COLORINGS)}, got {color!r}")
+            out["color"] = color
+        return out
+
+    def render(self, table: dict[str, Any]) -> dict[str, Any]:
+        from . import render_options as ro
+
+        self.check_keys("render", table, RENDER_KEYS)
+        out: dict[str, Any] = self.render_camera(table)
         if "size" in table:
             size = table["size"]
             if not isinstance(size, list) or len(size) != 2:

@@ -308,8 +308,8 @@ def test_the_render_table_reads_every_key(scene_dir):
 @pytest.mark.parametrize("text, expected", [
     ("[render]\nsise = [1, 2]", "render.sise: unknown key; did you mean 'size'?"),
     ("[render]\nfocal = [0, 0, 0]", "render.focal: unknown key; did you mean 'focal_point'?"),
-    ("[render]\nview = 'sideways'", "render.view: expected one of auto, iso, front, back, right, left, top, bottom, "
-                                    "got 'sideways'"),
+    ("[render]\nview = 'sideways'", "render.view: expected one of fit, region, auto, iso, front, back, right, left, "
+                                    "top, bottom, got 'sideways'"),
     ("[render]\nview = 'top'\nposition = [0, 0, 1]", "render.position: set either view or position, focal_point "
                                                      "and up, not both"),
     ("[render]\nposition = [0, 0, 1]", "render.focal_point: missing: an explicit camera needs position, "

@@ -1,0 +1,159 @@
+"""Pictures a person would choose (issue 18): the model upright and filling the picture, a close-up
+of the region, and a dent that shows by its shading alone (``color="none"``). Off-screen renders."""
+
+import math
+
+import numpy as np
+import pytest
+import trimesh
+
+import proxygrid as pg
+from proxygrid.cli import main
+from proxygrid.render_options import RenderOptions
+from proxygrid.scene import Frame
+
+render = pytest.importorskip("proxygrid.render")
+PIL = pytest.importorskip("PIL.Image")
+
+W, H = 480, 360
+#: A pixel is foreground when its RGB values differ from the white background by more than this in sum.
+FOREGROUND = 30
+
+
+def image(path):
+    return np.asarray(PIL.open(path).convert("RGB")).astype(int)
+
+
+def foreground_box(img, right=1.0, top=0.0):
+    """(width, height) of the foreground's bounding box, in pixels, left of ``right`` of the width
+    and below ``top`` of the height (the scalar bar and the frame label left out)."""
+    fg = np.abs(img - 255).sum(axis=2) > FOREGROUND
+    fg[:, int(right * img.shape[1]):] = False
+    fg[: int(top * img.shape[0])] = False
+    rows, cols = np.nonzero(fg)
+    return cols.max() - cols.min() + 1, rows.max() - rows.min() + 1
+
+
+def capsule(axis):
+    """A capsule 2.4 long and 0.6 wide standing along world ``axis`` (1: y, 2: z)."""
+    c = trimesh.creation.capsule(height=1.8, radius=0.3, count=[24, 24])  # along z
+    v, f = trimesh.remesh.subdivide_to_size(c.vertices, c.faces, max_edge=0.08)
+    v = v if axis == 2 else v[:, [0, 2, 1]] * [1, 1, -1]
+    return pg.load_mesh((v, f), name=f"capsule-{'yz'[axis - 1]}")
+
+
+def side_push(mesh, axis):
+    """A static push into the capsule's side, at a third of its height, along -x."""
+    center = np.zeros(3)
+    center[0], center[axis] = 0.3, 0.4
+    force = pg.Force(center=center, direction=[-1, 0, 0], magnitude=2.0, force_radius=0.1, deform_radius=0.3)
+    return pg.Scene(mesh, forces=[force], resolution=17)
+
+
+def test_a_tall_model_stands_upright_and_fills_the_picture(tmp_path):
+    mesh = capsule(1)
+    scene = side_push(mesh, 1)
+    summary = render.render_frames(scene, tmp_path, first=1, last=2,
+                                   options=RenderOptions(size=(W, H), overlays=(), frame_label=False))
+    width, height = foreground_box(image(summary.files[-1]), right=0.78)  # the scalar bar is right of 0.78
+    assert height > 2.0 * width, (width, height)  # 2.4 tall, 0.6 wide: upright
+    assert height > 0.8 * H  # it fills the picture
+    position, focal, up = (np.asarray(x) for x in summary.camera)
+    view = (position - focal) / np.linalg.norm(position - focal)
+    assert np.cross(up, view) @ [0, 1, 0] == pytest.approx(0.0, abs=1e-12)  # world y is straight up the picture
+    assert up @ [0, 1, 0] > 0.9
+    assert view[0] > 0.3  # seen from the side it is pushed on (+x)
+    assert 15 < math.degrees(math.asin(view[1])) < 50  # from a little above: a three-quarter view
+
+
+def test_a_model_along_z_stands_upright_with_up_z_from_the_command_line(tmp_path, capsys):
+    mesh = capsule(2)
+    path = tmp_path / "capsule.obj"
+    pg.save_mesh(path, mesh, mesh.vertices)
+    status = main(["deform", str(path), "--center", "0.3,0,0.4", "--direction=-1,0,0", "--magnitude", "2",
+                   "--force-radius", "0.1", "--deform-radius", "0.3", "--resolution", "17", "--out",
+                   str(tmp_path / "out"), "--render", "--up", "z", "--no-overlays", "--size", f"{W}x{H}", "-q"])
+    assert status == 0, capsys.readouterr().err
+    width, height = foreground_box(image(tmp_path / "out" / "capsule.static.png"), right=0.78, top=0.1)
+    assert height > 2.0 * width, (width, height)
+    assert max(width / W, height / H) >= 0.35
+    # and lying down when told that y is up: wider than tall
+    status = main(["deform", str(path), "--center", "0.3,0,0.4", "--direction=-1,0,0", "--magnitude", "2",
+                   "--force-radius", "0.1", "--deform-radius", "0.3", "--resolution", "17", "--out",
+                   str(tmp_path / "lying"), "--render", "--up", "y", "--no-overlays", "--size", f"{W}x{H}", "-q"])
+    assert status == 0
+    width, height = foreground_box(image(tmp_path / "lying" / "capsule.static.png"), right=0.78, top=0.1)
+    assert width > 1.5 * height, (width, height)
+
+
+def test_a_bad_up_axis_is_one_line(tmp_path, capsys):
+    status = main(["deform", "x.obj", "--center", "0,0,0", "--direction", "0,0,1", "--magnitude", "1",
+                   "--force-radius", "0.1", "--deform-radius", "0.3", "--out", str(tmp_path), "--render",
+                   "--up", "w"])
+    err = capsys.readouterr().err
+    assert status == 2 and err.count("\n") == 1 and "--up" in err and "Traceback" not in err
+
+
+def test_the_region_view_is_a_close_up_of_the_deformation_sphere(tmp_path):
+    mesh = capsule(1)
+    scene = side_push(mesh, 1)
+    fit = render.render_frames(scene, tmp_path / "fit", first=1, last=2, options=RenderOptions(size=(W, H)))
+    close = render.render_frames(scene, tmp_path / "region", first=1, last=2,
+                                 options=RenderOptions(size=(W, H), view="region"))
+    (p_fit, f_fit, _), (p_close, f_close, _) = (np.asarray(s.camera) for s in (fit, close))
+    assert np.allclose((p_fit - f_fit) / np.linalg.norm(p_fit - f_fit),
+                       (p_close - f_close) / np.linalg.norm(p_close - f_close))  # the same side
+    assert np.linalg.norm(p_close - f_close) < 0.5 * np.linalg.norm(p_fit - f_fit)
+    assert np.linalg.norm(f_close - [0.3, 0.4, 0]) < 0.3  # looking at the region (its radius 0.3)
+
+
+def project(points, camera, size, window_center=(0.0, 0.0)):
+    """Pixel (column, row) of 3D points seen by a pinhole camera with VTK's 30 degree view angle."""
+    pos, focal, up = (np.asarray(v, dtype=float) for v in camera)
+    f = (focal - pos) / np.linalg.norm(focal - pos)
+    right = np.cross(f, up)
+    right /= np.linalg.norm(right)
+    true_up = np.cross(right, f)
+    rel = np.atleast_2d(points) - pos
+    z = rel @ f
+    t = math.tan(math.radians(15.0))
+    col = size[0] / 2 + (rel @ right) / z / t * size[1] / 2 + window_center[0] * size[0] / 2
+    row = size[1] / 2 - (rel @ true_up) / z / t * size[1] / 2
+    return np.column_stack([col, row])
+
+
+def test_a_dent_of_a_fifth_of_the_radius_shows_with_no_color_map(tmp_path):
+    ico = trimesh.creation.icosphere(subdivisions=5)
+    mesh = pg.load_mesh((ico.vertices, ico.faces), name="sphere")
+    center, radius = np.array([0.0, 0.0, 1.0]), 0.5
+
+    def force(m):
+        return pg.Force(center, [0, 0, -1], m, radius / 3, radius)
+
+    unit = np.abs(pg.deform(mesh, [force(1.0)]) - mesh.vertices).max()
+    push = force(0.2 * radius / unit)  # the static peak is a fifth of the deformation radius
+    d = pg.deform(mesh, [push]) - mesh.vertices
+    assert np.abs(d).max() == pytest.approx(0.2 * radius, rel=1e-6)
+    frames = [Frame(1, mesh.vertices, np.zeros_like(d), {}), Frame(2, mesh.vertices + d, d, {})]
+    summary = render.render_frames(frames, tmp_path, scene=pg.Scene(mesh, forces=[push]), copy_unchanged=False,
+                                   options=RenderOptions(size=(W, H), color="none", overlays=(), frame_label=False))
+    rest, dented = (image(p).mean(axis=2) for p in summary.files)
+    diff = np.abs(dented - rest)
+    # the dent's disc: the rest vertices inside the deformation sphere that face the camera
+    position = np.asarray(summary.camera[0])
+    v = mesh.welded_vertices
+    facing = (v * (position - v)).sum(axis=1) > 0  # the unit sphere's normal is the vertex itself
+    inside = np.linalg.norm(v - center, axis=1) < radius
+    px = project(v[facing & inside], summary.camera, (W, H))
+    rows, cols = np.mgrid[:H, :W]
+    from scipy.spatial import cKDTree
+
+    near = cKDTree(px).query(np.column_stack([cols.ravel(), rows.ravel()]))[0].reshape(H, W)
+    disc = near < 2.0
+    beyond = project(v[facing & (np.linalg.norm(v - center, axis=1) > 1.25 * radius)], summary.camera, (W, H))
+    far = cKDTree(beyond).query(np.column_stack([cols.ravel(), rows.ravel()]))[0].reshape(H, W) < 2.0
+    far &= ~(near < 8.0)
+    assert disc.sum() > 0.02 * W * H and far.sum() > 0.1 * W * H
+    assert diff[disc].mean() > 8.0, diff[disc].mean()  # gray levels: the dent shows by its shading
+    assert np.percentile(diff[disc], 90) > 20.0
+    assert diff[far].mean() < 0.5 and diff[far].max() <= 3  # and nothing changes elsewhere
