@@ -7,6 +7,7 @@
                           --deform-radius R [--kind sphere|line|radial] [--end X,Y,Z]
                           [--frames A:B | --static] --out DIR [material and scene options]
     proxygrid demo [--out DIR]
+    proxygrid view MESH [SCENE.toml] [--save FILE.toml]
 
 Frames go to ``DIR/<mesh name>.0001.obj`` (the frame number zero-padded to 4 digits), a static
 deformation to ``DIR/<mesh name>.static.obj``; each file is written atomically. Exit status: 0 on
@@ -32,6 +33,7 @@ from solver.stepper import SCHEMES
 from ._errors import ProxygridError
 from .cli_commands import DEMO_OUT, cmd_demo, cmd_deform, cmd_run
 from .cli_render import glue_axis_values
+from .cli_view import add_view
 from .cli_options import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,
@@ -229,6 +231,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run(commands)
     _add_deform(commands)
     _add_demo(commands)
+    add_view(commands)
     return parser
 
 
@@ -251,7 +254,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"{PROG} {version('proxygrid')}")
             return EXIT_OK
         if args.command is None:
-            raise CommandError("COMMAND: required: run, deform or demo (see proxygrid --help)")
+            raise CommandError("COMMAND: required: run, deform, demo or view (see proxygrid --help)")
         return args.handler(args)
     except (CommandError, ProxygridError) as err:
         return _error(" ".join(str(err).split()))

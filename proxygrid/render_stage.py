@@ -59,7 +59,7 @@ def _new_plotter(size: Sequence[int]) -> Any:
         plotter = SPARE.pop()
         plotter.window_size = tuple(size)
         return plotter
-    with _headless():
+    with headless():
         plotter = pv.Plotter(off_screen=True, window_size=tuple(size), lighting="none")
     # software GL (EGL with no GPU) pays dearly for multisampling: off unless asked for
     plotter.ren_win.SetMultiSamples(0)
@@ -106,7 +106,7 @@ class MeshView:
 
 
 @contextmanager
-def _headless() -> Iterator[None]:
+def headless() -> Iterator[None]:
     """While a render window is made: VTK's EGL window when there is no display and no choice."""
     if os.environ.get("DISPLAY") or WINDOW_VARIABLE in os.environ:
         yield
@@ -139,14 +139,18 @@ class Stage:
         The camera (from `proxygrid.render_camera.camera_position`).
     text_color : str
         The scalar bar's text color.
+    plotter : pyvista.Plotter, optional
+        Draw in this plotter (an interactive window) instead of the off-screen one; `close` leaves
+        it to its owner.
     """
 
     def __init__(self, options: RenderOptions, view: MeshView, colors: Sequence[float], camera: Any,
-                 text_color: str) -> None:
+                 text_color: str, plotter: Any = None) -> None:
         import pyvista as pv
 
         self.options, self.view = options, view
-        self.plotter = _new_plotter(options.size)
+        self.own = plotter is None
+        self.plotter = _new_plotter(options.size) if plotter is None else plotter
         if options.anti_aliasing:
             self.plotter.enable_anti_aliasing("ssaa")
         self.plotter.set_background(options.background)
@@ -188,6 +192,12 @@ class Stage:
 
     def draw(self, fr: Any, states: Sequence[Any]) -> np.ndarray:
         """The (h, w, 3) uint8 picture of frame ``fr`` with the force states ``states``."""
+        self.show(fr, states)
+        self.plotter.render()
+        return self.plotter.screenshot(None, return_img=True)
+
+    def show(self, fr: Any, states: Sequence[Any]) -> None:
+        """Put frame ``fr`` and the overlays of the force states ``states`` on the stage (not rendered)."""
         v = self.view.welded(np.asarray(fr.vertices))
         self.poly.points[:] = v
         self.poly.point_data["displacement"][:] = np.linalg.norm(self.view.welded(np.asarray(fr.displacement)), axis=1)
@@ -195,13 +205,11 @@ class Stage:
             self.poly.point_data.active_normals[:] = self.view.surface.normals(v)
         self.poly.Modified()
         self.overlays.update(states, fr, v)
-        self.plotter.render()
-        return self.plotter.screenshot(None, return_img=True)
 
     def close(self) -> None:
         """Clear the plotter and keep it for the next sequence (or free it, when one is kept)."""
         plotter, self.plotter = self.plotter, None
-        if plotter is None:
+        if plotter is None or not self.own:
             return
         if SPARE or self.options.anti_aliasing:
             plotter.close()
