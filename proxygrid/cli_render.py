@@ -56,13 +56,18 @@ def check_movie_tools(movie: Path) -> None:
 
 
 def checked_options(options: Any) -> Any:
-    """The RenderOptions checked by the renderer (colors need pyvista); a bad one names its flag."""
+    """The RenderOptions checked by the renderer (colors need pyvista), a bad one naming its flag;
+    then the renderer is set up (`proxygrid.render_stage.warm_up`)."""
     from . import render  # loads pyvista and vtk: only when rendering
 
     try:
-        return render.check_options(options)
+        checked = render.check_options(options)
     except ProxygridError as err:
         raise CommandError(f"--{one_flag(str(err))}") from None
+    # the render window, its OpenGL context and the shaders, made now with the libraries just
+    # loaded: the first image then costs about what a later one does
+    render.warm_up()
+    return checked
 
 
 class HeldFrames:

@@ -14,6 +14,8 @@ color), and no process-wide setting is changed. The pieces, one job each:
   optionally the proxy grids as solved (their active nodes lifted to the surface, plus their
   displacement);
 - `proxygrid.render_pictures`: PNG files (the frame number in a corner) and movies, atomically;
+- `warm_up` makes the render window, its OpenGL context and the shaders ahead of the first
+  sequence; each sequence's plotter is kept for the next one of the process;
 - `proxygrid.render_sequence`: the loop; an unchanged frame (same vertices, same overlays) is not
   rendered again: the previous image is copied, and the summary counts it.
 """
@@ -29,12 +31,12 @@ from .render_camera import camera_position, model_up, push_directions
 from .render_options import OVERLAYS, SPHERE_STYLES, VIEWS, RenderOptions
 from .render_pictures import FrameLabel, frame_path, image_targets, text_color, write_movie
 from .render_sequence import RenderSummary, render_sequence, shots, survey
-from .render_stage import MeshView, Stage, frame_width
+from .render_stage import MeshView, Stage, frame_width, warm_up
 from .scene import Frame, Scene
 
 __all__ = [
     "OVERLAYS", "SPHERE_STYLES", "VIEWS", "RenderOptions", "RenderSummary", "check_options", "frame_path",
-    "render_frames", "write_movie",
+    "render_frames", "warm_up", "write_movie",
 ]
 
 

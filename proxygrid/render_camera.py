@@ -43,8 +43,8 @@ NEAR_MARGIN = 0.05
 VIEW_ANGLE = 30.0
 #: `model_up` takes +z only when the bounding box is this many times taller along z than along y.
 UP_Z_RATIO = 1.2
-#: Bisection steps of `frame` (each halves an interval; 48 is well below float resolution).
-FRAME_STEPS = 48
+#: Bisection steps of `frame` (each halves an interval: 36 leave a part in 1e11).
+FRAME_STEPS = 36
 
 
 def model_up(vertices: np.ndarray, up: str | None = None) -> np.ndarray:

@@ -146,11 +146,20 @@ class Stage:
 
     def __init__(self, options: RenderOptions, view: MeshView, colors: Sequence[float], camera: Any,
                  text_color: str, plotter: Any = None) -> None:
-        import pyvista as pv
 
         self.options, self.view = options, view
         self.own = plotter is None
         self.plotter = _new_plotter(options.size) if plotter is None else plotter
+        self.plotter.suppress_rendering = True  # a kept plotter would render at every actor added
+        try:
+            self._set_up(options, view, colors, camera, text_color)
+        finally:
+            self.plotter.suppress_rendering = False
+
+    def _set_up(self, options: RenderOptions, view: MeshView, colors: Sequence[float], camera: Any,
+                text_color: str) -> None:
+        import pyvista as pv
+
         if options.anti_aliasing:
             self.plotter.enable_anti_aliasing("ssaa")
         self.plotter.set_background(options.background)
