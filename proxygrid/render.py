@@ -27,7 +27,7 @@ import time
 from typing import Any, Callable, Iterable, Sequence
 
 from ._errors import ProxygridError
-from .render_camera import camera_position, model_up, push_directions
+from .render_camera import camera_position, force_offset, force_targets, model_up, push_directions
 from .render_options import OVERLAYS, SPHERE_STYLES, VIEWS, RenderOptions
 from .render_pictures import FrameLabel, frame_path, image_targets, text_color, write_movie
 from .render_sequence import RenderSummary, render_sequence, shots, survey
@@ -70,9 +70,14 @@ def _camera_and_colors(todo: Any, view: MeshView, options: RenderOptions) -> tup
     points, top = survey(todo, view.surface, options.overlays, full=not explicit or options.clim is None,
                          region=options.view == "region")
     colors = options.clim if options.clim is not None else (0.0, top if top > 0 else 1.0)
-    directions = push_directions(todo.scene.forces, view.surface) if options.camera == "auto" else ()
-    camera = camera_position(points, options.camera, options.size, directions=directions,
-                             up=model_up(view.surface.rest, options.up), width=frame_width(options))
+    auto = options.camera == "auto"
+    directions = push_directions(todo.scene.forces, view.surface) if auto else ()
+    offset = force_offset(todo.scene.forces, view.surface.rest) if auto else None
+    surface = view.surface
+    targets = force_targets(todo.scene.forces) if auto else None
+    camera = camera_position(points, options.camera, options.size, directions=directions, offset=offset,
+                             up=model_up(surface.rest, options.up), width=frame_width(options), targets=targets,
+                             triangles=surface.rest[surface.faces] if auto else None)
     return camera, colors
 
 

@@ -23,7 +23,8 @@ from .registry import FORCE_KINDS
 from .render_options import UP_AXES, VIEWS
 
 __all__ = ["AUTO_ELEVATION", "AUTO_TURN", "FRAME_MARGIN", "FRAME_WIDTH", "UP_Z_RATIO", "auto_view",
-           "camera_position", "frame", "model_up", "push_directions", "up_rotation"]
+           "camera_position", "force_offset", "force_targets", "frame", "model_up", "occluded", "push_directions",
+           "up_rotation", "view_candidates"]
 
 #: The auto camera: turned this far (degrees) around the up axis from the side the forces push on (a
 #: three-quarter view), and raised between these elevations (degrees above the horizon).
@@ -33,6 +34,9 @@ AUTO_ELEVATION = (20.0, 45.0)
 AUTO_DEFAULT_ELEVATION = 25.0
 #: A force is "along the up axis" when its horizontal part is below this fraction of its length.
 VERTICAL_PUSH = 0.3
+#: A force along the up axis is off the model's center (and seen from its side) when its horizontal
+#: offset is above this fraction of the model's bounding-box diagonal.
+OFF_CENTER = 0.05
 #: The part of the image's width the mesh is framed in when the scalar bar takes the right side.
 FRAME_WIDTH = 0.78
 #: Margin around the framed points, a fraction of the picture on each side.
@@ -41,6 +45,12 @@ FRAME_MARGIN = 0.05
 NEAR_MARGIN = 0.05
 #: VTK's default vertical view angle, degrees.
 VIEW_ANGLE = 30.0
+#: The highest elevation (degrees) the auto camera tries when the forces are hidden from the others.
+CANDIDATE_TOP = 70.0
+#: Triangles per chunk of the occlusion test.
+OCCLUSION_CHUNK = 200_000
+#: A ray from a force's center starts this fraction of the model's diagonal off the surface.
+RAY_START = 1e-3
 #: `model_up` takes +z only when the bounding box is this many times taller along z than along y.
 UP_Z_RATIO = 1.2
 #: Bisection steps of `frame` (each halves an interval: 36 leave a part in 1e11).
@@ -71,24 +81,35 @@ def up_rotation(up: np.ndarray) -> np.ndarray:
     return np.eye(3) + k + k @ k
 
 
-def auto_view(directions: Sequence[np.ndarray], up: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def auto_view(directions: Sequence[np.ndarray], up: np.ndarray,
+              offset: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The direction from the focal point to the camera, and the picture's up (``up``), of "auto".
 
     The camera stands on the side the forces push on (against their mean direction), turned
     AUTO_TURN degrees around the up axis for a three-quarter view, and raised by the forces' own
-    elevation held within AUTO_ELEVATION; with no force, or one along the up axis, it looks from the
-    front-right three-quarter (the "iso" side) at AUTO_DEFAULT_ELEVATION.
+    elevation held within AUTO_ELEVATION. For forces along the up axis it stands on the side where
+    they are (``offset``: from the model's center to the forces' mean center, in bounding-box
+    diagonals), looking down at
+    AUTO_ELEVATION's top for a push from above; with no force, from the "iso" side at
+    AUTO_DEFAULT_ELEVATION.
     """
     up = np.asarray(up, dtype=float)
     d = np.sum(directions, axis=0) if len(directions) else np.zeros(3)
     toward = -d / np.linalg.norm(d) if np.linalg.norm(d) > 0 else np.zeros(3)
     horizontal = toward - (toward @ up) * up
+    aside = np.zeros(3) if offset is None else np.asarray(offset, dtype=float) - (np.asarray(offset) @ up) * up
+    side = None
     if np.linalg.norm(horizontal) > VERTICAL_PUSH:
-        base = horizontal / np.linalg.norm(horizontal)
+        side = horizontal
+    elif np.linalg.norm(aside) > OFF_CENTER and np.linalg.norm(toward) > 0:
+        side = aside  # a push along the up axis: from the side the force is on
+    if side is not None:
+        base = side / np.linalg.norm(side)
         turn = math.radians(AUTO_TURN)
         base = math.cos(turn) * base + math.sin(turn) * np.cross(up, base)
         low, high = AUTO_ELEVATION
-        elevation = math.radians(min(max(math.degrees(math.asin(float(np.clip(toward @ up, -1, 1)))), low), high))
+        rise = math.degrees(math.asin(float(np.clip(toward @ up, -1, 1))))
+        elevation = math.radians(min(max(rise, low), high))
     else:
         iso = up_rotation(up) @ np.array([1.0, 0.0, 1.0])
         base = iso / np.linalg.norm(iso)
@@ -96,6 +117,64 @@ def auto_view(directions: Sequence[np.ndarray], up: np.ndarray) -> tuple[np.ndar
         elevation = math.radians(AUTO_ELEVATION[1] if toward @ up > 0.5 else AUTO_DEFAULT_ELEVATION)
     view = math.cos(elevation) * base + math.sin(elevation) * up
     return view / np.linalg.norm(view), up
+
+
+def view_candidates(directions: Sequence[np.ndarray], up: np.ndarray,
+                    offset: np.ndarray | None = None) -> list[np.ndarray]:
+    """Directions toward the camera for "auto", in order of preference: `auto_view`'s, the same from
+    higher up, then turned around the up axis (both ways, farther and farther) at its elevation and
+    higher."""
+    up = np.asarray(up, dtype=float)
+    first, _ = auto_view(directions, up, offset)
+    rise = math.asin(float(np.clip(first @ up, -1, 1)))
+    flat = first - (first @ up) * up
+    flat /= np.linalg.norm(flat)
+    across = np.cross(up, flat)
+    out = []
+    for turn in (0, 45, -45, 90, -90, 135, -135, 180):
+        t = math.radians(turn)
+        base = math.cos(t) * flat + math.sin(t) * across
+        for elevation in dict.fromkeys((rise, math.radians(AUTO_ELEVATION[1]), math.radians(CANDIDATE_TOP))):
+            out.append(math.cos(elevation) * base + math.sin(elevation) * up)
+    return out
+
+
+def occluded(origins: np.ndarray, direction: np.ndarray, triangles: np.ndarray, start: float) -> np.ndarray:
+    """(k,) bool: whether the ray from each origin along ``direction`` meets a triangle (m, 3, 3)
+    farther than ``start`` (Moller-Trumbore, vectorized over the triangles in chunks)."""
+    d = np.asarray(direction, dtype=float)
+    hit = np.zeros(len(origins), dtype=bool)
+    for lo in range(0, len(triangles), OCCLUSION_CHUNK):
+        tri = triangles[lo:lo + OCCLUSION_CHUNK]
+        v0, e1, e2 = tri[:, 0], tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+        p = np.cross(d, e2)
+        det = np.einsum("ij,ij->i", e1, p)
+        ok = np.abs(det) > 1e-300
+        inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+        for k, o in enumerate(origins):
+            if hit[k]:
+                continue
+            sv = o - v0
+            u = np.einsum("ij,ij->i", sv, p) * inv
+            q = np.cross(sv, e1)
+            v = (q @ d) * inv
+            t = np.einsum("ij,ij->i", e2, q) * inv
+            hit[k] = bool(np.any(ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > start)))
+    return hit
+
+
+def _seeing(candidates: list[np.ndarray], targets: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """The first candidate direction from which no target is hidden, else the one hiding fewest."""
+    lo, hi = triangles.reshape(-1, 3).min(axis=0), triangles.reshape(-1, 3).max(axis=0)
+    start = RAY_START * float(np.linalg.norm(hi - lo))
+    best, fewest = candidates[0], len(targets) + 1
+    for c in candidates:
+        hidden = int(occluded(targets, c, triangles, start).sum())
+        if hidden == 0:
+            return c
+        if hidden < fewest:
+            best, fewest = c, hidden
+    return best
 
 
 def _extreme_points(points: np.ndarray) -> np.ndarray:
@@ -168,7 +247,8 @@ def frame(points: np.ndarray, direction: np.ndarray, up: np.ndarray, size: tuple
 
 def camera_position(points: np.ndarray, camera: Any, size: tuple[int, int], *,
                     directions: Sequence[np.ndarray] = (), up: np.ndarray | None = None,
-                    width: float = FRAME_WIDTH) -> list[tuple[float, ...]]:
+                    width: float = FRAME_WIDTH, offset: np.ndarray | None = None,
+                    targets: np.ndarray | None = None, triangles: np.ndarray | None = None) -> list[tuple[float, ...]]:
     """(position, focal point, up) for a named view framed on ``points``, or the camera as given.
 
     Parameters
@@ -185,12 +265,20 @@ def camera_position(points: np.ndarray, camera: Any, size: tuple[int, int], *,
         The model's up axis (default +y).
     width : float
         The fraction of the picture's width the points are framed in (FRAME_WIDTH beside a scalar bar).
+    offset : (3,) float, optional
+        From the model's center to the forces' mean center in its diagonals (`force_offset`), for "auto".
+    targets : (k, 3) float, optional
+        Points "auto" must see (the forces' centers): the first of `view_candidates` from which
+        none is hidden by ``triangles`` (m, 3, 3), else the one that hides fewest.
     """
     if not isinstance(camera, str):
         return [tuple(float(c) for c in x) for x in camera]
     up = np.array([0.0, 1.0, 0.0]) if up is None else np.asarray(up, dtype=float)
     if camera == "auto":
-        direction, screen_up = auto_view(directions, up)
+        direction, screen_up = auto_view(directions, up, offset)
+        if targets is not None and triangles is not None and len(targets):
+            direction = _seeing(view_candidates(directions, up, offset), np.asarray(targets, dtype=float),
+                                triangles)
     else:
         turn = up_rotation(up)
         direction, screen_up = (turn @ np.asarray(x, dtype=float) for x in VIEWS[camera])
@@ -201,6 +289,33 @@ def camera_position(points: np.ndarray, camera: Any, size: tuple[int, int], *,
     return [tuple(map(float, position)), tuple(map(float, focal)), tuple(map(float, screen_up))]
 
 
+def force_offset(forces: Sequence[Any], vertices: np.ndarray) -> np.ndarray | None:
+    """From the center of the vertices' bounding box to the forces' mean center (at the frame each
+    is first on), in diagonals of the box; None with no force."""
+    if not len(forces):
+        return None
+    centers = [np.asarray(f.at(_first_on(f)).center, dtype=float) for f in forces]
+    lo, hi = vertices.min(axis=0), vertices.max(axis=0)
+    return (np.mean(centers, axis=0) - (lo + hi) / 2) / max(float(np.linalg.norm(hi - lo)), FRAME_SCALE_FLOOR)
+
+
+def force_targets(forces: Sequence[Any]) -> np.ndarray:
+    """(k, 3): the points the auto camera must see, each force's center at the frame it is first on
+    (and a segment force's other end)."""
+    points = []
+    for f in forces:
+        st = f.at(_first_on(f))
+        points.append(np.asarray(st.center, dtype=float))
+        if st.end is not None:
+            points.append(np.asarray(st.end, dtype=float))
+    return np.array(points).reshape(-1, 3)
+
+
+def _first_on(force: Any) -> float:
+    on = [k for k in force.key_frames if force.at(k).on]
+    return on[0] if on else force.key_frames[0]
+
+
 def push_directions(forces: Sequence[Any], surface: Any) -> list[np.ndarray]:
     """The direction each force pushes along, at its first frame on (else its first key frame).
 
@@ -209,9 +324,7 @@ def push_directions(forces: Sequence[Any], surface: Any) -> list[np.ndarray]:
     """
     directions = []
     for f in forces:
-        keys = f.key_frames
-        on = [k for k in keys if f.at(k).on]
-        st = f.at(on[0] if on else keys[0])
+        st = f.at(_first_on(f))
         if FORCE_KINDS[st.kind].along_normal:
             directions.append(-surface.mean_normal(st.center, st.force_radius))
         else:

@@ -36,10 +36,12 @@ WINDOW_VARIABLE = "VTK_DEFAULT_OPENGL_WINDOW"
 SCALAR_BAR = {"vertical": True, "position_x": 0.86, "position_y": 0.18, "height": 0.64, "width": 0.035,
               "fmt": "%.3g", "n_labels": 5}
 #: The lights, in the camera's frame (the camera at +z looking at the origin, y up): (position,
-#: intensity). A key light above and left of the camera, a fill from the lower right.
-LIGHTS = (((-1.0, 1.3, 1.0), 1.0), ((1.2, -0.4, 1.0), 0.35))
-#: The surface's reflectance: ambient, diffuse, specular, specular power.
-MATERIAL = {"ambient": 0.15, "diffuse": 0.85, "specular": 0.3, "specular_power": 30.0}
+#: intensity). A key light from the upper left, raking (about 67 degrees off the line of sight, so
+#: a dent's slopes shade apart), and a fill from near the camera, so that what faces it stays bright.
+LIGHTS = (((-1.5, 0.8, 0.6), 0.9), ((0.5, -0.1, 1.0), 0.5))
+#: The surface's reflectance: ambient, diffuse, specular, specular power (a broad highlight that a
+#: dent bends).
+MATERIAL = {"ambient": 0.1, "diffuse": 0.85, "specular": 0.45, "specular_power": 20.0}
 #: The surface color with ``color="none"``: a light warm gray, like modelling clay.
 PLAIN_COLOR = "#e4ded4"
 #: Plotters kept for the next sequence (at most one).

@@ -179,7 +179,7 @@ class Viewer:
         import pyvista as pv
 
         from .render import check_options
-        from .render_camera import camera_position, model_up, push_directions
+        from .render_camera import camera_position, force_offset, model_up, push_directions
         from .render_options import RenderOptions
         from .render_overlays import overlay_reach
         from .render_pictures import text_color
@@ -194,6 +194,7 @@ class Viewer:
                                                                                  self.view.surface))])
         camera = camera_position(points, options.camera, options.size,
                                  directions=push_directions(self.forces, self.view.surface),
+                                 offset=force_offset(self.forces, rest),
                                  up=model_up(rest, options.up), width=frame_width(options))
         with headless() if off_screen else contextlib.nullcontext():
             self.plotter = pv.Plotter(off_screen=off_screen, window_size=options.size, lighting="none",
