@@ -157,3 +157,51 @@ def test_a_dent_of_a_fifth_of_the_radius_shows_with_no_color_map(tmp_path):
     assert diff[disc].mean() > 8.0, diff[disc].mean()  # gray levels: the dent shows by its shading
     assert np.percentile(diff[disc], 90) > 20.0
     assert diff[far].mean() < 0.5 and diff[far].max() <= 3  # and nothing changes elsewhere
+
+
+def test_the_up_axis_and_the_turned_named_views():
+    from proxygrid.render_camera import model_up, up_rotation
+
+    spot = pg.load_mesh("../shared/meshes/spot.obj").welded_vertices  # y up, about as deep along z as tall
+    assert np.array_equal(model_up(spot), [0, 1, 0])
+    tall_z = np.array([[0, 0, 0], [0.5, 0.6, 2.0]])
+    assert np.array_equal(model_up(tall_z), [0, 0, 1])
+    assert np.array_equal(model_up(tall_z, "-x"), [-1, 0, 0])
+    for axis in range(3):
+        for sign in (1.0, -1.0):
+            up = sign * np.eye(3)[axis]
+            turn = up_rotation(up)
+            assert np.allclose(turn @ [0, 1, 0], up) and np.allclose(turn.T @ turn, np.eye(3))
+            assert np.linalg.det(turn) == pytest.approx(1.0)
+
+
+def test_the_auto_camera_moves_to_a_view_from_which_the_force_is_not_hidden():
+    from proxygrid.render_camera import camera_position, occluded, view_candidates
+
+    target = np.array([[0.0, 0.0, 0.0]])
+    push = [np.array([-1.0, 0.0, 0.0])]  # pushed along -x: the camera's first choice is on +x
+    first = view_candidates(push, np.array([0.0, 1.0, 0.0]))[0]
+    # a wall across that line of sight, a little in front of the target
+    c = 0.5 * first
+    a, b = np.cross(first, [0, 1, 0]), np.array([0.0, 1.0, 0.0])
+    a /= np.linalg.norm(a)
+    corners = [c - 0.3 * a - 0.3 * b, c + 0.3 * a - 0.3 * b, c + 0.3 * a + 0.3 * b, c - 0.3 * a + 0.3 * b]
+    wall = np.array([[corners[0], corners[1], corners[2]], [corners[0], corners[2], corners[3]]])
+    assert occluded(target, first, wall, 1e-6).all()
+    points = np.vstack([wall.reshape(-1, 3), target])
+    position, focal, _ = (np.asarray(x) for x in camera_position(points, "auto", (W, H), directions=push,
+                                                                 targets=target, triangles=wall))
+    view = (position - focal) / np.linalg.norm(position - focal)
+    assert not occluded(target, view, wall, 1e-6).any()
+    assert view @ first < 0.999  # it moved
+    unblocked = camera_position(points, "auto", (W, H), directions=push)  # without the test: the first choice
+    assert np.allclose(np.subtract(unblocked[0], unblocked[1]) / np.linalg.norm(np.subtract(unblocked[0],
+                                                                                            unblocked[1])), first)
+
+
+def test_the_render_benchmark_runs(capsys):
+    from benchmarks import render_speed
+
+    render_speed.main(["--frames", "3", "--size", "160x120", "--repeat", "1", "--warm-up"])
+    out = capsys.readouterr().out
+    assert "first image" in out and "later frames" in out
