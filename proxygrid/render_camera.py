@@ -53,17 +53,23 @@ OCCLUSION_CHUNK = 200_000
 RAY_START = 1e-3
 #: `model_up` takes +z only when the bounding box is this many times taller along z than along y.
 UP_Z_RATIO = 1.2
+#: A model is flat (and lies flat: its thin axis up) when its bounding box's smallest side is below
+#: this fraction of its largest.
+FLAT_RATIO = 0.15
 #: Bisection steps of `frame` (each halves an interval: 36 leave a part in 1e11).
 FRAME_STEPS = 36
 
 
 def model_up(vertices: np.ndarray, up: str | None = None) -> np.ndarray:
-    """The model's up axis, a unit world axis: ``up`` ("x", "-z", ...), or by default +y unless the
-    bounding box's z extent exceeds its y extent UP_Z_RATIO times (then +z)."""
+    """The model's up axis, a unit world axis: ``up`` ("x", "-z", ...), or by default the thin axis
+    of a flat model (its bounding box thinner than FLAT_RATIO of its largest side there: a sheet
+    lies flat), else +y unless the box's z extent exceeds its y extent UP_Z_RATIO times (then +z)."""
     if up is not None:
         sign = -1.0 if up.startswith("-") else 1.0
         return sign * np.eye(3)[UP_AXES.index(up.lstrip("+-"))]
     extent = np.ptp(np.asarray(vertices, dtype=float), axis=0) if len(vertices) else np.ones(3)
+    if extent.min() < FLAT_RATIO * extent.max():
+        return np.eye(3)[int(np.argmin(extent))]
     return np.eye(3)[2] if extent[2] > UP_Z_RATIO * extent[1] else np.eye(3)[1]
 
 

@@ -167,6 +167,8 @@ def test_the_up_axis_and_the_turned_named_views():
     tall_z = np.array([[0, 0, 0], [0.5, 0.6, 2.0]])
     assert np.array_equal(model_up(tall_z), [0, 0, 1])
     assert np.array_equal(model_up(tall_z, "-x"), [-1, 0, 0])
+    sheet = np.array([[-1, -1, 0], [1, 1, 0.1]])  # a flat sheet lies flat, whichever its thin axis
+    assert np.array_equal(model_up(sheet), [0, 0, 1]) and np.array_equal(model_up(sheet[:, [0, 2, 1]]), [0, 1, 0])
     for axis in range(3):
         for sign in (1.0, -1.0):
             up = sign * np.eye(3)[axis]
@@ -205,3 +207,29 @@ def test_the_render_benchmark_runs(capsys):
     render_speed.main(["--frames", "3", "--size", "160x120", "--repeat", "1", "--warm-up"])
     out = capsys.readouterr().out
     assert "first image" in out and "later frames" in out
+
+
+def test_the_scene_file_and_the_flags_set_the_up_axis_the_view_and_the_color(tmp_path):
+    from proxygrid.cli_render import glue_axis_values
+    from proxygrid.scenefile import read_scene_file
+
+    (tmp_path / "m.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+
+    def spec(text):
+        path = tmp_path / "s.toml"
+        path.write_text('mesh = "m.obj"\n[render]\n' + text + "\n")
+        return read_scene_file(path).render
+
+    assert spec('up = "z"\nview = "region"\ncolor = "none"') == {"up": "z", "view": "region", "color": "none"}
+    assert spec('up = "-X"') == {"up": "-x"}
+    assert spec('view = "top"') == {"camera": "top"}  # a camera name, as before
+    explicit = spec("position = [0, 0, 3]\nfocal_point = [0, 0, 0]\nup = [0, 1, 0]")
+    assert explicit["camera"] == ((0.0, 0.0, 3.0), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0)) and "up" not in explicit
+    for text, message in (('up = "w"', "render.up: expected one of x, y, z, -x, -y, -z"),
+                          ('color = "red"', "render.color: expected one of displacement, none"),
+                          ("up = [0, 0, 1]", "render.position: missing")):
+        with pytest.raises(pg.SceneError, match=message.replace("[", r"\[")):
+            spec(text)
+    assert glue_axis_values(["run", "a.toml", "--up", "-z", "--render"]) == ["run", "a.toml", "--up=-z", "--render"]
+    with pytest.raises(pg.ProxygridError, match="up='q'"):
+        RenderOptions(up="q").checked()

@@ -172,7 +172,7 @@ def xvfb():
 #: `show` replaced by a script that takes a screenshot and clicks (through the window's own
 #: interactor events) on the surface point facing the camera.
 WINDOW_SCRIPT = """
-import json, sys
+import json, sys, time
 import numpy as np
 import proxygrid.view as view
 from proxygrid.cli import main
@@ -190,7 +190,17 @@ def scripted_show(self):
     iren.InvokeEvent("LeftButtonPressEvent")
     iren.InvokeEvent("LeftButtonReleaseEvent")
     background = np.abs(shot.astype(int) - 255).sum(axis=2) > 30
-    print("RESULT " + json.dumps({"window": type(self.plotter.ren_win).__name__, "shape": shot.shape,
+    first = self.number
+    iren.SetKeySym("Right")
+    iren.InvokeEvent("KeyPressEvent")  # the right arrow steps a frame
+    stepped = self.number
+    self.toggle_play()  # space: play, on the window's timer
+    deadline = time.monotonic() + 30
+    while self.number <= stepped and time.monotonic() < deadline:
+        iren.ProcessEvents()
+        time.sleep(0.01)
+    self.toggle_play()
+    print("RESULT " + json.dumps({"first": first, "stepped": stepped, "played": self.number,"window": type(self.plotter.ren_win).__name__, "shape": shot.shape,
                                   "foreground": float(background.mean()), "target": target.tolist(),
                                   "point": hit.point.tolist(), "forces": len(self.forces)}))
     self.close()
@@ -216,6 +226,7 @@ def test_the_window_opens_shows_the_mesh_and_a_click_places_a_force(tmp_path, ba
     assert got["foreground"] > 0.25  # the screenshot shows the mesh
     assert np.linalg.norm(np.subtract(got["point"], got["target"])) < 0.1 * edge
     assert got["forces"] == 1 and "proxygrid view: picked center" in result.stdout
+    assert got["stepped"] == got["first"] + 1 and got["played"] > got["stepped"]  # the keys and the timer
     spec = pg.scenefile.read_scene_file(saved)  # written on close
     assert np.linalg.norm(np.asarray(spec.forces[0].center) - got["target"]) < 0.1 * edge
     run = run_frames(saved, tmp_path / "frames")
