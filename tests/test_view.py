@@ -200,7 +200,8 @@ def scripted_show(self):
         iren.ProcessEvents()
         time.sleep(0.01)
     self.toggle_play()
-    print("RESULT " + json.dumps({"first": first, "stepped": stepped, "played": self.number,"window": type(self.plotter.ren_win).__name__, "shape": shot.shape,
+    print("RESULT " + json.dumps({"first": first, "stepped": stepped, "played": self.number,
+                                  "window": type(self.plotter.ren_win).__name__, "shape": shot.shape,
                                   "foreground": float(background.mean()), "target": target.tolist(),
                                   "point": hit.point.tolist(), "forces": len(self.forces)}))
     self.close()
