@@ -52,7 +52,7 @@ OCCLUSION_CHUNK = 200_000
 #: A ray from a force's center starts this fraction of the model's diagonal off the surface.
 RAY_START = 1e-3
 #: `model_up` takes +z only when the bounding box is this many times taller along z than along y.
-UP_Z_RATIO = 1.2
+UP_Z_RATIO = 1.5
 #: A model is flat (and lies flat: its thin axis up) when its bounding box's smallest side is below
 #: this fraction of its largest.
 FLAT_RATIO = 0.15

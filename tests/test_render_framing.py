@@ -162,8 +162,9 @@ def test_a_dent_of_a_fifth_of_the_radius_shows_with_no_color_map(tmp_path):
 def test_the_up_axis_and_the_turned_named_views():
     from proxygrid.render_camera import model_up, up_rotation
 
-    spot = pg.load_mesh("../shared/meshes/spot.obj").welded_vertices  # y up, about as deep along z as tall
-    assert np.array_equal(model_up(spot), [0, 1, 0])
+    # the common test models are y up: spot is about as deep along z as tall, the teapot 1.27 times
+    for name in ("spot", "teapot", "suzanne", "stanford-bunny"):
+        assert np.array_equal(model_up(pg.load_mesh(f"../shared/meshes/{name}.obj").welded_vertices), [0, 1, 0])
     tall_z = np.array([[0, 0, 0], [0.5, 0.6, 2.0]])
     assert np.array_equal(model_up(tall_z), [0, 0, 1])
     assert np.array_equal(model_up(tall_z, "-x"), [-1, 0, 0])
