@@ -33,7 +33,7 @@ from solver.stepper import SCHEMES
 from ._errors import ProxygridError
 from .cli_commands import DEMO_OUT, cmd_demo, cmd_deform, cmd_run
 from .cli_render import glue_axis_values
-from .cli_view import add_view
+from .cli_view import UP_HELP, add_view
 from .cli_options import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,
@@ -126,9 +126,7 @@ def _render_options(parser: argparse.ArgumentParser, *, demo: bool = False) -> N
 
 def _picture_options(group: argparse._ArgumentGroup) -> None:
     """The model's up axis, the framing and the coloring (issue 18)."""
-    group.add_argument("--up", choices=UP_CHOICES, metavar="AXIS",
-                       help="the model's up axis: x, y, z, -x, -y or -z (default y, or z for a model "
-                            "clearly taller along z)")
+    group.add_argument("--up", choices=UP_CHOICES, metavar="AXIS", help=UP_HELP)
     group.add_argument("--view", choices=FRAMINGS,
                        help="fit: the whole model (default); region: a close-up of the deformation regions")
     group.add_argument("--color", choices=COLORINGS,

@@ -13,7 +13,11 @@ from pathlib import Path
 from .cli_options import EXIT_OK, CommandError, size
 from .render_options import UP_CHOICES
 
-__all__ = ["add_view", "cmd_view"]
+__all__ = ["UP_HELP", "add_view", "cmd_view"]
+
+#: The help of --up (view, and the render options of run, deform and demo).
+UP_HELP = ("the model's up axis: x, y, z, -x, -y or -z (default: y; z for a model 1.5 times taller along z than "
+           "along y; the thin axis of a flat model)")
 
 
 def add_view(commands: argparse._SubParsersAction) -> None:
@@ -33,9 +37,7 @@ def add_view(commands: argparse._SubParsersAction) -> None:
                            "runs it)")
     view.add_argument("--overwrite", action="store_true", help="replace an existing --save file")
     view.add_argument("--size", type=size, metavar="WxH", help="window size in pixels (default 1024x768)")
-    view.add_argument("--up", choices=UP_CHOICES, metavar="AXIS",
-                      help="the model's up axis: x, y, z, -x, -y or -z (default y, or z for a model clearly "
-                           "taller along z)")
+    view.add_argument("--up", choices=UP_CHOICES, metavar="AXIS", help=UP_HELP)
     view.set_defaults(handler=cmd_view)
 
 
