@@ -102,11 +102,12 @@ def sits_on(vertices: np.ndarray, piece: Any, radius: float) -> float:
     return SITS_ON * radius + SITS_ON_EDGES * median_edge(vertices, piece)
 
 
-def nearest(vertices: np.ndarray, ids: np.ndarray, surface: Surface) -> tuple[Closest, Surface]:
+def nearest(vertices: np.ndarray, ids: np.ndarray, surface: Surface,
+            exclude: np.ndarray | None = None) -> tuple[Closest, Surface]:
     """The closest point on the solved surface of each of the vertices ``ids``, and that surface:
-    its triangles but those with a corner among ``ids`` (a vertex the two pieces share that the
-    follower claimed is not moved by the grid, so it must not be followed)."""
-    keep = ~np.isin(surface.faces, ids).any(axis=1)
+    its triangles but those with a corner among ``exclude`` (default ``ids``): a vertex a solved
+    piece shares with a follower that claimed it is not moved by the grid, so it must not be followed."""
+    keep = ~np.isin(surface.faces, ids if exclude is None else exclude).any(axis=1)
     kept = Surface(surface.faces[keep], surface.owner[keep])
     return closest_on_surface(vertices[ids], vertices, kept.faces), kept
 
@@ -155,12 +156,13 @@ class Attachment(NamedTuple):
 
 
 def attach(vertices: np.ndarray, piece: Any, surface: Surface, moved: np.ndarray, shapes: Sequence[Shape],
-           radius: float) -> Attachment:
-    """The follower map of one piece onto the solved surface, if it sits on it."""
+           radius: float, exclude: np.ndarray | None = None) -> Attachment:
+    """The follower map of one piece onto the solved surface, if it sits on it; ``exclude``: every
+    following vertex of the region (their triangles are not followed), default the piece's own."""
     ids = followers(piece, moved)
     if ids.size == 0 or surface.faces.size == 0:
         return Attachment(np.inf, -1, None)
-    near, surface = nearest(vertices, ids, surface)
+    near, surface = nearest(vertices, ids, surface, None if exclude is None else np.union1d(exclude, ids))
     dist = np.sqrt(near.d2)
     gap = float(dist.min())
     onto = int(np.bincount(surface.owner[near.face]).argmax())

@@ -227,11 +227,12 @@ def _followers(report: DeformReport, prep: PreparedMesh, aside: Sequence[_Aside]
     """The pieces not solved alone: each follows the solved surface it sits on (`proxygrid.follow`),
     or, with none near, stays still; either way it is said in ``report``."""
     surface, moved = Surface.of(grids), _moved(grids)
+    every = np.unique(np.concatenate([followers(a.piece, moved) for a in aside] + [np.zeros(0, dtype=np.int64)]))
     parts = []
     for a in aside:
         if grids and followers(a.piece, moved).size == 0:
             continue  # every vertex of it inside is a vertex of a solved piece, and moves with it
-        att = attach(prep.vertices, a.piece, surface, moved, shapes, radius)
+        att = attach(prep.vertices, a.piece, surface, moved, shapes, radius, every)
         if att.follow is None:
             near = "" if not grids else f" (no solved piece within {sits_on(prep.vertices, a.piece, radius):.3g})"
             _left_still(report, prep, a.piece, who, a.what, f"{a.why}: left unmoved{near}")
