@@ -174,3 +174,16 @@ def test_shared_meshes_at_seeded_positions(name):
 @pytest.mark.parametrize("name", ["stanford-bunny", "spot", "suzanne", "teapot"])
 def test_shared_meshes_at_twenty_seeded_positions(name):
     _assert_shared(name, 20)
+
+
+@pytest.mark.parametrize("scale", [1e-3, 1e3])
+@pytest.mark.parametrize("name", ["sphere_with_eyes", "body_with_strap"])
+def test_followers_do_not_depend_on_the_units(name, scale, meshes):
+    (v, f), pokes = meshes[name]
+    p = pokes[0]
+    d1, _, notes1 = displacement(v, f, p, 33)
+    scaled = type(p)(p.center * scale, p.direction, p.radius * scale)
+    ds, _, notes = displacement(v * scale, f, scaled, 33)
+    assert len(notes) == len(notes1) == 1 and "made to follow" in notes[0]
+    # the same dent within 1 % of its peak (a symmetric mesh: ties broken by round-off move the grid a little)
+    np.testing.assert_allclose(ds / scale, d1, rtol=0, atol=1e-2 * np.abs(d1).max())
