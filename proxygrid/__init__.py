@@ -7,7 +7,7 @@ The affected vertices of a mesh are flattened onto a regular (u,v) grid, the dyn
 pyvista and vtk only when something renders.
 """
 
-from ._errors import MeshError, ProxygridError, ProxygridWarning, SceneError
+from ._errors import MeshError, ProxygridError, ProxygridMemoryError, ProxygridWarning, SceneError
 from .deform import DeformReport, deform
 from .mesh import Mesh, load_mesh, save_mesh
 from .model import Force, Material
@@ -22,6 +22,7 @@ __all__ = [
     "Mesh",
     "MeshError",
     "ProxygridError",
+    "ProxygridMemoryError",
     "ProxygridWarning",
     "Scene",
     "SceneError",

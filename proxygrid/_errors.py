@@ -18,3 +18,9 @@ class ProxygridWarning(UserWarning):
     """Something a deformation did that the user should know: a region that catches nothing, a piece
     left unmoved, a radius that makes no sense, an unphysical dent. The message names the force (its
     index in the forces list) and the piece (its vertex count and where it is)."""
+
+
+class ProxygridMemoryError(ProxygridError, MemoryError):
+    """A run that would need, or needed, more memory than the process may allocate: said before the
+    allocation where it can be estimated (the message names the option, its value, the estimate and
+    what is available), and what a MemoryError that still happens becomes."""

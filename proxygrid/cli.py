@@ -30,6 +30,7 @@ from pathlib import Path
 from solver.stepper import SCHEMES
 
 from ._errors import ProxygridError
+from .budget import MANY_SUBSTEPS
 from .cli_commands import DEMO_OUT, cmd_demo, cmd_deform, cmd_run
 from .cli_options import (
     EXIT_BAD_INPUT,
@@ -157,6 +158,14 @@ def _scene_options(deform: argparse.ArgumentParser) -> None:
     scene.add_argument("--u-axis", type=vector, metavar="X,Y,Z", help="3D direction the grid's u follows")
 
 
+def _limit_options(parser: argparse.ArgumentParser) -> None:
+    """Limits on what a run may take (proxygrid.budget)."""
+    group = parser.add_argument_group("limits")
+    group.add_argument("--max-substeps", type=integer, metavar="N",
+                       help="refuse a dt that needs more than N substeps a frame (a scene file's max_substeps; "
+                            f"above {MANY_SUBSTEPS} a frame a run warns before it starts)")
+
+
 def _add_run(commands: argparse._SubParsersAction) -> None:
     run = commands.add_parser(
         "run", help="run a TOML scene file and write its frames", formatter_class=_FORMATTER,
@@ -167,6 +176,7 @@ def _add_run(commands: argparse._SubParsersAction) -> None:
                      help="frames to write, both included (default: the file's frames)")
     _output_options(run, out_help="output folder, created if missing (default: the file's [output] dir)")
     _render_options(run)
+    _limit_options(run)
     run.set_defaults(handler=cmd_run)
 
 
@@ -186,6 +196,7 @@ def _add_deform(commands: argparse._SubParsersAction) -> None:
     _scene_options(deform)
     _output_options(deform, out_help="output folder, created if missing (required)")
     _render_options(deform)
+    _limit_options(deform)
     deform.set_defaults(handler=cmd_deform)
 
 
@@ -247,6 +258,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if type(err).__module__.split(".")[0] not in ("solver", "transfer"):
             raise
         return _error(" ".join(str(err).split()))
+    except MemoryError as err:
+        # what no estimate caught (the estimates refuse with a ProxygridMemoryError above)
+        return _error(f"out of memory: {' '.join(str(err).split()) or 'MemoryError'}")
     except OSError as err:
         return _error(f"{err.filename or 'output'}: {err.strerror or err}")
     except KeyboardInterrupt:

@@ -19,7 +19,8 @@ from .registry import DEFAULT_FORCE_KIND, DEFAULT_REGION, FORCE_KINDS, REGIONS, 
 DEMO_SCENE = Path(__file__).resolve().parents[1] / "data" / "demo.toml"
 DEMO_OUT = Path("proxygrid-demo")
 #: The Scene keywords ``deform`` takes from its flags of the same names.
-SCENE_OPTIONS = ("fps", "dt", "start_frame", "scheme", "resolution", "spacing", "projection", "region", "u_axis")
+SCENE_OPTIONS = ("fps", "dt", "start_frame", "scheme", "resolution", "spacing", "projection", "region", "u_axis",
+                 "max_substeps")
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -30,6 +31,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     frames = args.frames or spec.frames
     if frames is None:
         raise CommandError(f"--frames: {args.scene} sets no frames = [first, last]; pass --frames A:B")
+    if getattr(args, "max_substeps", None) is not None:
+        spec.options["max_substeps"] = args.max_substeps
     out = args.out if args.out is not None else spec.output.dir
     if out is None:
         raise CommandError(f"--out: required ({args.scene} has no [output] dir)")

@@ -134,16 +134,17 @@ def _write_frames(job: Job, scene: Any, name: str, targets: list[Path], held: He
     return records, writing
 
 
-def _say_warnings(caught: list[warnings.WarningMessage]) -> None:
-    """Each distinct `ProxygridWarning` of a run as one line on stderr (also under --quiet: they are
-    problems, not progress); any other warning caught is shown as it would have been."""
-    said: set[str] = set()
+def _say_warnings(caught: list[warnings.WarningMessage], said: set[str]) -> None:
+    """Each distinct `ProxygridWarning` of a run (not in ``said`` yet) as one line on stderr (also
+    under --quiet: they are problems, not progress); any other warning caught is shown as it would
+    have been. ``caught`` is emptied."""
     for w in caught:
         if not issubclass(w.category, ProxygridWarning):
             warnings.showwarning(w.message, w.category, w.filename, w.lineno, w.file, w.line)
         elif str(w.message) not in said:
             said.add(str(w.message))
             print(f"{PROG}: warning: {w.message}", file=sys.stderr)
+    caught.clear()
 
 
 def _execute_in(job: Job, name: str, targets: list[Path], images: list[Path]) -> int:
@@ -153,9 +154,11 @@ def _execute_in(job: Job, name: str, targets: list[Path], images: list[Path]) ->
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ProxygridWarning)
         scene = job.build()
+        said: set[str] = set()
+        _say_warnings(caught, said)  # what the scene says when made (many substeps) comes before any work
         held = HeldFrames(scene.mesh.vertices, "grid" in job.render.overlays) if job.render is not None else None
         written = _write_frames(job, scene, name, targets, held)
-    _say_warnings(caught)
+    _say_warnings(caught, said)
     if written is None:
         return EXIT_INTERRUPTED
     records, writing = written

@@ -26,6 +26,7 @@ FLAGS = {
         "center", "direction", "magnitude", "force_radius", "deform_radius", "kind", "end", "yield_limit",
         "creep", "fps", "dt", "start_frame", "scheme", "resolution", "spacing", "projection", "region",
         "u_axis")},
+    **{"max_substeps": "--max-substeps"},  # limits (proxygrid.budget)
 }
 #: Options that take a value, whose value may start with '-' (a negative number or vector).
 _VALUE_OPTIONS = frozenset([*FLAGS.values(), "--frames", "--camera"])

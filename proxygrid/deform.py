@@ -7,6 +7,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from . import budget
 from ._errors import ProxygridError
 from ._warn import emit
 from .mesh import load_mesh
@@ -80,9 +81,10 @@ def deform(
         sphere, a piece no map can flatten, one too small for the grid), a force radius beyond the
         deformation radius, a peak displacement beyond it.
     """
-    m = load_mesh(mesh)
     options = GridOptions.checked(resolution, spacing, projection, region, u_axis)
     forces = _checked_forces(forces)
+    budget.check_options(options, forces)  # before the mesh is read
+    m = load_mesh(mesh)
     material = Material() if material is None else material
     if not isinstance(material, Material):
         raise ProxygridError(f"material: expected a proxygrid.Material, got {type(material).__name__}")
@@ -90,9 +92,11 @@ def deform(
     mat = material.at(frame)
     report = DeformReport() if report is None else report
     before = len(report.warnings)
-    result = static_path(prepared(m), [f.at(frame) for f in forces], mat.coefficients, mat.slopes, options, report)
-    t = time.perf_counter()
-    out = m.vertices + m.unweld(result.displacement)
+    with budget.memory_errors("deform"):
+        result = static_path(prepared(m), [f.at(frame) for f in forces], mat.coefficients, mat.slopes, options,
+                             report)
+        t = time.perf_counter()
+        out = m.vertices + m.unweld(result.displacement)
     report.add_time("transfer", time.perf_counter() - t)
     emit(report.warnings[before:])
     return out

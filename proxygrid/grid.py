@@ -20,6 +20,7 @@ import scipy.sparse as sp
 import transfer
 from solver import Metric
 
+from . import budget
 from .flatten.piece import FlatPiece
 from ._tolerances import BOX_EDGE_TOL, GRID_FIT_TOL, SPHERE_EDGE_TOL
 from .cut import Cut, SplitPatch
@@ -272,6 +273,7 @@ def build_grid(
     """Stage 4: lay the proxy grid over a flattened piece, lift its nodes, mark the active ones and
     find the true edge (DESIGN.md steps 3 and 4; the load, step 5, is `ProxyGrid.load`)."""
     grid, half = layout(cut, flat, states, region=region, resolution=resolution, spacing=spacing)
+    budget.check_grid(grid.shape, region=region, resolution=resolution, spacing=spacing, across=2 * half)
     rest, node_normal, loc = lift_nodes(grid, cut, flat)
     metric = node_metric(grid.shape, loc, flat.lift_points, flat.lift_uv, flat.lift_faces,
                          shear=not PROJECTIONS[flat.method].conformal)

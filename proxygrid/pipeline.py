@@ -21,7 +21,7 @@ import numpy as np
 from solver import Coefficients
 
 from . import writeback
-from ._errors import ProxygridError, SceneError
+from ._errors import ProxygridError, ProxygridMemoryError, SceneError
 from ._tolerances import MIN_ACTIVE_NODES
 from ._warn import left_still, missed, note, peak, radii, subject
 from .flatten.piece import flatten_piece
@@ -115,6 +115,8 @@ def build_grids(
             proxy = build_grid(cut, flat, states, region=options.region, resolution=options.resolution,
                                spacing=options.spacing)
             t = _add(timings, "grid", t)
+        except ProxygridMemoryError:
+            raise  # the run, not the piece, cannot go on (proxygrid.budget)
         except ProxygridError as err:
             _left_still(report, prep, piece, who, "a piece", f"was not deformed: {err}: left unmoved")
             t = time.perf_counter()

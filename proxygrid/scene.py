@@ -29,7 +29,7 @@ import numpy as np
 from solver import Coefficients, Stepper
 from solver.stepper import SCHEMES
 
-from . import writeback
+from . import budget, writeback
 from ._errors import ProxygridError, SceneError
 from ._tolerances import REST_TOL, SETTLE_TOL, SUBSTEP_ROUNDOFF, WAKE_TOL
 from ._validate import frame_number, positive_number
@@ -117,6 +117,9 @@ class Scene:
         The frame that shows the rest mesh (default 1); frames at or before it cost no solve.
     scheme : {"euler", "newmark"}
         Backward Euler (default, first order, damps) or Newmark average acceleration (second order).
+    max_substeps : int, optional
+        Refuse (SceneError) a dt that needs more substeps a frame than this (None: no limit; above
+        ``proxygrid.budget.MANY_SUBSTEPS`` a frame the scene warns when made).
     resolution, spacing, projection, region, u_axis
         The proxy grid, as in ``proxygrid.deform``. While a moving force leaves a wake, the grid of
         its region keeps the spacing of the deformation sphere's own grid (2 R / (resolution - 3)),
@@ -143,6 +146,8 @@ class Scene:
         projection: str = DEFAULT_PROJECTION,
         region: str = DEFAULT_REGION,
         u_axis: Any = None,
+        *,
+        max_substeps: int | None = None,
     ) -> None:
         try:
             self.options = GridOptions.checked(resolution, spacing, projection, region, u_axis)
@@ -165,15 +170,21 @@ class Scene:
             if not isinstance(f, Force):
                 raise SceneError(f"forces[{i}]: expected a proxygrid.Force, got {type(f).__name__}")
         check_forces_fit([f.kind for f in self.forces], region)
+        self.substeps = _count_substeps(self.fps, self.dt)
+        self.max_substeps = budget.check_max_substeps(max_substeps, self.substeps, self.fps, self.dt)
+        budget.check_options(self.options, self.forces, factorizations=2)  # before the mesh is read
         self.mesh: Mesh = load_mesh(mesh)
         self._prep = prepared(self.mesh)
         self._rest = self.mesh.vertices.copy()
         self._rest.flags.writeable = False
         self._weld_order: np.ndarray | None = None
         self._weld_starts: np.ndarray | None = None
-        self.substeps = _count_substeps(self.fps, self.dt)
         self._summary = RunSummary(time=zero_times())
         self._warned: set[str] = set()  # the conditions warned about: each once per scene
+        # said when the scene is made, before any substep, and listed in every frame's stats
+        self._run_notes = [w for w in [budget.substep_note(self.substeps, self.fps, self.dt, self.options,
+                                                           self.forces)] if w is not None]
+        emit(self._run_notes, self._warned)
         for i, f in enumerate(self.forces):
             if all(f.tracks[name].frames.size == 1 for name in ("force_radius", "deform_radius")):
                 emit([w for w in [radii(i, f.at(0.0))] if w is not None], self._warned)
@@ -249,6 +260,8 @@ class Scene:
         self._arrays = FrameArrays(self._rest)  # the last frame's arrays, shared while unchanged
 
     def _record(self, frame: Frame) -> Frame:
+        for w in self._run_notes:
+            note(frame.stats.warnings, w)
         self._summary.add(frame.stats)
         emit(frame.stats.warnings, self._warned)
         self._last = frame

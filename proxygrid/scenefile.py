@@ -53,7 +53,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from . import _validate
-from ._errors import ProxygridError, SceneError
+from ._errors import ProxygridError, ProxygridMemoryError, SceneError
 from .mesh import MESH_SUFFIXES
 from .model import MATERIAL_FIELDS, Force, Material
 from .registry import DEFAULT_FORCE_KIND, DEFAULT_REGION, FORCE_KINDS, REGIONS, kinds_with, projection_names
@@ -63,7 +63,7 @@ __all__ = ["FORMATS", "Output", "SceneFile", "SceneSpec", "load_scene", "read_sc
 #: Output file formats, as written by `save_mesh`.
 FORMATS = tuple(suffix.lstrip(".") for suffix in MESH_SUFFIXES)
 
-TOP_KEYS = ("mesh", "frames", "fps", "dt", "start_frame", "scheme", "material", "force", "grid", "output", "render")
+TOP_KEYS = ("mesh", "frames", "fps", "dt", "start_frame", "scheme", "max_substeps", "material", "force", "grid", "output", "render")
 FORCE_KEYS = ("center", "direction", "magnitude", "force_radius", "deform_radius", "kind", "end")
 #: The [[force]] keys every force needs (``direction`` too, but for a radial force; ``end`` for a line force).
 FORCE_REQUIRED = ("center", "magnitude", "force_radius", "deform_radius")
@@ -160,7 +160,8 @@ def build_scene(spec: SceneSpec) -> Any:
         scene = Scene(spec.mesh, material=spec.material, forces=spec.forces, **spec.options)
     except ProxygridError as err:
         message = re.sub(rf"^({'|'.join(GRID_KEYS)})(?=[=:])", r"grid.\1", _one_line(err))
-        raise SceneError(f"{_label(spec.path)}: {message}") from None
+        kind = ProxygridMemoryError if isinstance(err, MemoryError) else SceneError
+        raise kind(f"{_label(spec.path)}: {message}") from None
     return scene
 
 
@@ -343,6 +344,8 @@ class _Reader:
                 options[key] = self.number(key, doc[key])
         if "start_frame" in doc:
             options["start_frame"] = self.integer("start_frame", doc["start_frame"])
+        if "max_substeps" in doc:
+            options["max_substeps"] = self.integer("max_substeps", doc["max_substeps"])
         if "scheme" in doc:
             options["scheme"] = self.string("scheme", doc["scheme"])
 

@@ -9,6 +9,7 @@ import numpy as np
 
 from solver import Coefficients, Stepper, static_solve
 
+from .budget import memory_errors
 from .grid import ProxyGrid
 
 
@@ -20,6 +21,15 @@ def stiffness_only(coefficients: Coefficients) -> Coefficients:
 
 def solve_static(proxy: ProxyGrid, load: np.ndarray, coefficients: Coefficients, slopes: Sequence[float]) -> np.ndarray:
     """Stage 5 (static): the (M, N, 3) equilibrium K q = f on the grid, clamped at its true edge."""
+    with memory_errors(_what(proxy)):
+        return _static(proxy, load, coefficients, slopes)
+
+
+def _what(proxy: ProxyGrid) -> str:
+    return f"solving on a {proxy.shape[0]} x {proxy.shape[1]} proxy grid"
+
+
+def _static(proxy: ProxyGrid, load: np.ndarray, coefficients: Coefficients, slopes: Sequence[float]) -> np.ndarray:
     return static_solve(
         load,
         proxy.h,
@@ -41,6 +51,11 @@ def make_stepper(
     proxy: ProxyGrid, coefficients: Coefficients, slopes: Sequence[float], dt: float, scheme: str
 ) -> Stepper:
     """Stage 5 (in time): a stepper on a proxy grid, 3 components, clamped at the grid's true edge."""
+    with memory_errors(_what(proxy)):
+        return _stepper(proxy, coefficients, slopes, dt, scheme)
+
+
+def _stepper(proxy: ProxyGrid, coefficients: Coefficients, slopes: Sequence[float], dt: float, scheme: str) -> Stepper:
     return Stepper(
         proxy.shape + (3,),
         proxy.h,

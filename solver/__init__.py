@@ -58,6 +58,7 @@ Only numpy and scipy are imported.
 
 from ._errors import SolverError
 from .coefficients import Coefficients
+from .footprint import SolverMemoryError
 from .curved_edge import RAYS, EdgeFractions, edge_fractions_circle, edge_fractions_ellipse
 from .metric import Metric, metric_from_nodes
 from .operators import Operator, assemble, full_grid_operator
@@ -73,6 +74,7 @@ __all__ = [
     "RAYS",
     "SCHEMES",
     "SolverError",
+    "SolverMemoryError",
     "Stepper",
     "assemble",
     "edge_fractions_circle",

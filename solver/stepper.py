@@ -10,6 +10,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from . import _validate as check
+from . import footprint
 from ._errors import SolverError
 from .coefficients import Coefficients
 from .metric import Metric, check_metric
@@ -38,7 +39,8 @@ _mass_and_damping_shift = mass_and_damping_shift
 
 def _factorize(a: sp.csr_matrix):
     """A sparse LU of the system matrix (SPD, or nonsymmetric with a curved edge; partial pivoting),
-    with an ordering suited to its symmetric pattern."""
+    with an ordering suited to its symmetric pattern; refused first if it would not fit in memory."""
+    footprint.check_factorization(a, "superlu")
     return spla.splu(a.tocsc(), permc_spec="MMD_AT_PLUS_A")
 
 
@@ -405,6 +407,8 @@ class Stepper:
     def _dense_solve(self, rhs: np.ndarray) -> np.ndarray:
         """The thesis's way: assemble the system afresh and solve it densely."""
         op = assemble(self.shape, self.h, self.coefficients, self.mask, edge=self.edge, metric=self.metric)
+        n = op.K.shape[0]
+        footprint.check_fits(8 * n * n, f"the dense backend's system of {n} unknowns")
         a = op.K.toarray()
         a[np.diag_indices_from(a)] += mass_and_damping_shift(self.coefficients, self.dt, self.scheme, self.rho_inf)
         return np.linalg.solve(a, rhs)

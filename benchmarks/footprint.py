@@ -1,0 +1,117 @@
+"""Peak resident memory and time of preparing a mesh and of its first and a later static deform.
+
+    python -m benchmarks.footprint [--levels 0 1 2 3] [--resolution 65]   (from the project root)
+
+The bunny midpoint-subdivided 0 to 3 times (35k, 139k, 556k and 2.2M vertices; ``_common.bunny``'s
+subdivision) is made once and saved as .npy in a temporary folder; each level is then measured in a
+fresh subprocess, which loads the plain arrays and reports, for each phase, the wall time and the
+peak resident set size above the arrays themselves (VmHWM, reset between phases through
+/proc/self/clear_refs). The force is ``_common.bunny_force_site``'s (the top of the head, a region of
+5 % of the surface), conformal, ``--resolution`` nodes per side. "arrays" is the size of the mesh's
+own vertex and face arrays (float64 and int64), the unit of issue 21's budget: a deform's peak should
+stay within 4 times that plus what the grid needs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ._common import ROOT, print_table
+
+PHASES = ("prepare", "first deform", "later deform")
+
+
+def _status(key: str) -> int:
+    """A /proc/self/status field in bytes (VmHWM, VmRSS)."""
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith(key + ":"):
+                return int(line.split()[1]) * 1024
+    raise KeyError(key)
+
+
+def _reset_peak() -> None:
+    with open("/proc/self/clear_refs", "w") as fh:
+        fh.write("5")
+
+
+def _child(folder: Path, level: int, resolution: int) -> dict:
+    """One level, measured in this (fresh) process."""
+    import proxygrid as pg
+    from proxygrid.select import prepared
+
+    from ._common import bunny_force_site
+
+    center, direction, radius = bunny_force_site()  # on the base bunny; the same site at every level
+    v = np.load(folder / f"v{level}.npy")
+    f = np.load(folder / f"f{level}.npy")
+    force = pg.Force(center, direction, 1.0, radius / 3, radius)
+    out = {"level": level, "vertices": len(v), "arrays MB": (v.nbytes + f.nbytes) / 1e6}
+    mesh = None
+    for phase in PHASES:
+        _reset_peak()
+        base = _status("VmRSS")
+        t = time.perf_counter()
+        if phase == "prepare":
+            mesh = pg.load_mesh((v, f))
+            prepared(mesh)
+        else:
+            pg.deform(mesh, [force], resolution=resolution)
+        out[f"{phase} s"] = time.perf_counter() - t
+        out[f"{phase} peak MB"] = (_status("VmHWM") - base) / 1e6
+    out["peak / arrays"] = max(out[f"{p} peak MB"] for p in PHASES[1:]) / out["arrays MB"]
+    return out
+
+
+def _make_meshes(folder: Path, levels: list[int]) -> None:
+    import trimesh
+
+    import proxygrid as pg
+
+    from ._common import BUNNY
+
+    base = pg.load_mesh(BUNNY)
+    v, f = base.welded_vertices, base.welded_faces
+    for level in range(max(levels) + 1):
+        if level in levels:
+            np.save(folder / f"v{level}.npy", np.ascontiguousarray(v, dtype=np.float64))
+            np.save(folder / f"f{level}.npy", np.ascontiguousarray(f, dtype=np.int64))
+        if level < max(levels):
+            v, f = trimesh.remesh.subdivide(v, f)
+
+
+def main(argv=None) -> list[dict]:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--levels", type=int, nargs="+", default=[0, 1, 2, 3])
+    parser.add_argument("--resolution", type=int, default=65)
+    parser.add_argument("--child", type=Path, help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.child is not None:
+        print(json.dumps(_child(args.child, args.levels[0], args.resolution)))
+        return []
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        _make_meshes(folder, args.levels)
+        for level in args.levels:
+            run = subprocess.run(
+                [sys.executable, "-m", "benchmarks.footprint", "--child", str(folder), "--levels", str(level),
+                 "--resolution", str(args.resolution)],
+                cwd=ROOT, capture_output=True, text=True, check=True,
+            )
+            rows.append(json.loads(run.stdout.strip().splitlines()[-1]))
+            print_table("footprint", rows[-1:])
+    print_table("footprint (all levels)", rows)
+    return rows
+
+
+if __name__ == "__main__":
+    main()
