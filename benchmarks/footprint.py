@@ -5,10 +5,10 @@
 The bunny midpoint-subdivided 0 to 3 times (35k, 139k, 556k and 2.2M vertices; ``_common.bunny``'s
 subdivision) is made once and saved as .npy in a temporary folder; each level is then measured in a
 fresh subprocess, which loads the plain arrays and reports, for each phase, the wall time and the
-peak resident set size above the arrays themselves (VmHWM, reset between phases through
+peak resident set size above the interpreter with proxygrid imported (VmHWM, reset between phases through
 /proc/self/clear_refs). The force is ``_common.bunny_force_site``'s (the top of the head, a region of
 5 % of the surface), conformal, ``--resolution`` nodes per side. "arrays" is the size of the mesh's
-own vertex and face arrays (float64 and int64), the unit of issue 21's budget: a deform's peak should
+own vertex and face arrays (float64 and int64; they are part of every peak), the unit of issue 21's budget: a deform's peak should
 stay within 4 times that plus what the grid needs.
 """
 
@@ -44,21 +44,20 @@ def _reset_peak() -> None:
 
 
 def _child(folder: Path, level: int, resolution: int) -> dict:
-    """One level, measured in this (fresh) process."""
+    """One level, measured in this (fresh) process: seconds and peak RSS (MB, above the interpreter
+    with proxygrid imported, before the arrays are read) of each phase."""
     import proxygrid as pg
     from proxygrid.select import prepared
 
-    from ._common import bunny_force_site
-
-    center, direction, radius = bunny_force_site()  # on the base bunny; the same site at every level
+    site = json.loads((folder / "site.json").read_text())  # the base bunny's: the same site at every level
+    interpreter = _status("VmRSS")
     v = np.load(folder / f"v{level}.npy")
     f = np.load(folder / f"f{level}.npy")
-    force = pg.Force(center, direction, 1.0, radius / 3, radius)
+    force = pg.Force(site["center"], site["direction"], 1.0, site["radius"] / 3, site["radius"])
     out = {"level": level, "vertices": len(v), "arrays MB": (v.nbytes + f.nbytes) / 1e6}
     mesh = None
     for phase in PHASES:
         _reset_peak()
-        base = _status("VmRSS")
         t = time.perf_counter()
         if phase == "prepare":
             mesh = pg.load_mesh((v, f))
@@ -66,7 +65,7 @@ def _child(folder: Path, level: int, resolution: int) -> dict:
         else:
             pg.deform(mesh, [force], resolution=resolution)
         out[f"{phase} s"] = time.perf_counter() - t
-        out[f"{phase} peak MB"] = (_status("VmHWM") - base) / 1e6
+        out[f"{phase} peak MB"] = (_status("VmHWM") - interpreter) / 1e6
     out["peak / arrays"] = max(out[f"{p} peak MB"] for p in PHASES[1:]) / out["arrays MB"]
     return out
 
@@ -76,8 +75,11 @@ def _make_meshes(folder: Path, levels: list[int]) -> None:
 
     import proxygrid as pg
 
-    from ._common import BUNNY
+    from ._common import BUNNY, bunny_force_site
 
+    center, direction, radius = bunny_force_site()
+    (folder / "site.json").write_text(json.dumps(
+        {"center": np.asarray(center).tolist(), "direction": np.asarray(direction).tolist(), "radius": radius}))
     base = pg.load_mesh(BUNNY)
     v, f = base.welded_vertices, base.welded_faces
     for level in range(max(levels) + 1):
@@ -93,14 +95,17 @@ def main(argv=None) -> list[dict]:
     parser.add_argument("--levels", type=int, nargs="+", default=[0, 1, 2, 3])
     parser.add_argument("--resolution", type=int, default=65)
     parser.add_argument("--child", type=Path, help=argparse.SUPPRESS)
+    parser.add_argument("--keep", type=Path, metavar="DIR", help="make (or reuse) the meshes in DIR and keep them")
     args = parser.parse_args(argv)
     if args.child is not None:
         print(json.dumps(_child(args.child, args.levels[0], args.resolution)))
         return []
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        folder = Path(tmp)
-        _make_meshes(folder, args.levels)
+        folder = Path(tmp) if args.keep is None else args.keep
+        folder.mkdir(parents=True, exist_ok=True)
+        if not all((folder / f"v{level}.npy").exists() for level in args.levels) or not (folder / "site.json").exists():
+            _make_meshes(folder, args.levels)
         for level in args.levels:
             run = subprocess.run(
                 [sys.executable, "-m", "benchmarks.footprint", "--child", str(folder), "--levels", str(level),

@@ -29,6 +29,20 @@ def _checked_forces(forces: Any) -> list[Force]:
     return list(forces)
 
 
+def _moved_copy(m: Any, result: Any) -> np.ndarray:
+    """The loaded vertices plus the displacement, written only where the grids moved something (no
+    whole-mesh temporaries besides the copy returned)."""
+    out = m.vertices.copy()
+    if not result.grids:
+        return out
+    moved = np.zeros(len(m.welded_vertices), dtype=bool)
+    for g in result.grids:
+        moved[g.moved] = True
+    rows = np.flatnonzero(moved if len(moved) == len(out) else moved[m.weld_index])
+    out[rows] += result.displacement[m.weld_index[rows]]
+    return out
+
+
 def deform(
     mesh: Any,
     forces: Sequence[Force],
@@ -96,7 +110,7 @@ def deform(
         result = static_path(prepared(m), [f.at(frame) for f in forces], mat.coefficients, mat.slopes, options,
                              report)
         t = time.perf_counter()
-        out = m.vertices + m.unweld(result.displacement)
+        out = _moved_copy(m, result)
     report.add_time("transfer", time.perf_counter() - t)
     emit(report.warnings[before:])
     return out

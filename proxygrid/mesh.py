@@ -31,7 +31,7 @@ from typing import IO, TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.sparse import coo_matrix
+from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
@@ -106,25 +106,14 @@ class Mesh:
         normals = (
             None if self.normals is None else mesh_array(label, "normals", self.normals, 3, n)
         )
-        weld_index, first = _weld(vertices)
-        welded_faces_all = weld_index[faces]
-        keep = (
-            (welded_faces_all[:, 0] != welded_faces_all[:, 1])
-            & (welded_faces_all[:, 1] != welded_faces_all[:, 2])
-            & (welded_faces_all[:, 2] != welded_faces_all[:, 0])
-        )
-        # a face repeated on the same three welded corners in the same winding counts once: copies
-        # would make every edge of it non-manifold and cut the surface apart there (a face and its
-        # reverse, a two-sided sliver, are both kept)
-        if keep.any():
-            kept = welded_faces_all[keep]
-            corners = np.take_along_axis(
-                kept, (np.argmin(kept, axis=1)[:, None] + np.arange(3)) % 3, axis=1
-            )
-            _, first_copy = np.unique(corners, axis=0, return_index=True)
-            unique = np.zeros(int(keep.sum()), dtype=bool)
-            unique[first_copy] = True
-            keep[np.flatnonzero(keep)[~unique]] = False
+        weld_index, first, tree = _weld(vertices)
+        # a mesh without duplicates welds to itself: its welded arrays are its own (read-only) ones
+        identity = len(first) == n
+        welded_faces_all = faces if identity else weld_index[faces]
+        keep = _kept_faces(welded_faces_all)
+        all_kept = bool(keep.all())
+        if identity:
+            self.__dict__["kdtree"] = tree  # the weld's tree is the welded vertices' tree
         values = {
             "source": source,
             "name": str(self.name),
@@ -133,8 +122,8 @@ class Mesh:
             "uv": uv,
             "normals": normals,
             "weld_index": weld_index,
-            "welded_vertices": vertices[first],
-            "welded_faces": welded_faces_all[keep],
+            "welded_vertices": vertices if identity else vertices[first],
+            "welded_faces": welded_faces_all if all_kept else welded_faces_all[keep],
             "welded_face_index": np.flatnonzero(keep).astype(np.int64),
         }
         for key, value in values.items():
@@ -383,26 +372,59 @@ def _from_pyvista(poly: Any, name: str) -> Mesh:
     )
 
 
-def _weld(vertices: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """Weld by position: (weld_index (n,), index of each welded vertex's first copy (w,)).
+def _weld(vertices: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64], cKDTree]:
+    """Weld by position: (weld_index (n,), index of each welded vertex's first copy (w,), the
+    KD-tree over ``vertices``).
 
     Vertices within WELD_TOLERANCE * bbox diagonal are joined (transitively); welded vertices are
-    numbered in order of their first copy, so a mesh without duplicates welds to itself.
+    numbered in order of their first copy, so a mesh without duplicates welds to itself. Linear
+    after the KD-tree: no sort of the vertices.
     """
     n = len(vertices)
     diagonal = float(np.linalg.norm(np.ptp(vertices, axis=0)))
     radius = WELD_TOLERANCE * diagonal
-    pairs = cKDTree(vertices).query_pairs(radius, output_type="ndarray")
+    tree = cKDTree(vertices)
+    pairs = tree.query_pairs(radius, output_type="ndarray")
     if len(pairs) == 0:
         identity = np.arange(n, dtype=np.int64)
-        return identity, identity.copy()
+        return identity, identity, tree
     graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    _, labels = connected_components(graph, directed=False)
-    _, first, inverse = np.unique(labels, return_index=True, return_inverse=True)
-    order = np.argsort(first, kind="stable")
-    rank = np.empty_like(order)
-    rank[order] = np.arange(len(order))
-    return rank[inverse.reshape(-1)].astype(np.int64), first[order].astype(np.int64)
+    count, labels = connected_components(graph, directed=False)
+    first = np.full(count, n, dtype=np.int64)
+    np.minimum.at(first, labels, np.arange(n, dtype=np.int64))  # each group's first copy
+    is_first = np.zeros(n, dtype=bool)
+    is_first[first] = True
+    rank_at = np.cumsum(is_first) - 1  # welded number of the group whose first copy sits there
+    return rank_at[first[labels]].astype(np.int64), np.flatnonzero(is_first).astype(np.int64), tree
+
+
+def _kept_faces(faces: NDArray[np.int64]) -> NDArray[np.bool_]:
+    """Which faces the welded mesh keeps: not degenerate (two corners on one vertex), and the first
+    copy of a face repeated on the same three corners in the same winding (copies would make every
+    edge of it non-manifold and cut the surface apart there; a face and its reverse, a two-sided
+    sliver, are both kept).
+
+    Linear: a repeat also repeats its directed edge from its lowest corner, so only faces whose such
+    edge occurs twice (counted in a sparse matrix, a bucket sort by row) are compared exactly.
+    """
+    keep = (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 2] != faces[:, 0])
+    if not keep.any():
+        return keep
+    kept = np.flatnonzero(keep)
+    low = np.argmin(faces[kept], axis=1)
+    a = faces[kept, low]
+    b = faces[kept, (low + 1) % 3]
+    w = int(faces.max()) + 1
+    counts = csr_matrix((np.ones(len(kept), dtype=np.int32), (a, b)), shape=(w, w))
+    twice = np.flatnonzero(np.asarray(counts[a, b]).ravel() > 1)
+    if twice.size:
+        cand = kept[twice]
+        corners = np.take_along_axis(faces[cand], (low[twice][:, None] + np.arange(3)) % 3, axis=1)
+        _, first_copy = np.unique(corners, axis=0, return_index=True)
+        repeat = np.ones(len(cand), dtype=bool)
+        repeat[first_copy] = False
+        keep[cand[repeat]] = False
+    return keep
 
 
 

@@ -47,9 +47,11 @@ class PreparedMesh:
     @classmethod
     def build(cls, vertices: np.ndarray, faces: np.ndarray, tree: cKDTree | None = None) -> PreparedMesh:
         w, m = len(vertices), len(faces)
-        rows = faces.ravel()
-        cols = np.repeat(np.arange(m), 3)
-        incidence = sp.csr_matrix((np.ones(rows.size, dtype=np.int8), (rows, cols)), shape=(w, m))
+        # the face-to-vertex incidence is CSR as it stands (three entries a row); its transpose is
+        # made by a bucket pass, no sort
+        face_vertex = sp.csr_matrix(
+            (np.ones(3 * m, dtype=np.int8), faces.ravel(), np.arange(0, 3 * m + 1, 3)), shape=(m, w))
+        incidence = face_vertex.T.tocsr()
         return cls(vertices, faces, tree if tree is not None else cKDTree(vertices), incidence)
 
 
