@@ -8,8 +8,8 @@ fresh subprocess, which loads the plain arrays and reports, for each phase, the 
 peak resident set size above the interpreter with proxygrid imported (VmHWM, reset between phases through
 /proc/self/clear_refs). The force is ``_common.bunny_force_site``'s (the top of the head, a region of
 5 % of the surface), conformal, ``--resolution`` nodes per side. "arrays" is the size of the mesh's
-own vertex and face arrays (float64 and int64; they are part of every peak), the unit of issue 21's budget: a deform's peak should
-stay within 4 times that plus what the grid needs.
+own vertex and face arrays (float64 and int64; they are part of every peak), the unit of issue 21's
+budget: a deform's peak should stay within 4 times that plus what the grid needs.
 """
 
 from __future__ import annotations

@@ -185,7 +185,7 @@ def static_path(
     select, cut, flatten and grid per group (`build_grids`), then solve and transfer per grid.
     ``states`` are the user's forces in order (their indices name them in warnings). Seconds by
     stage are added to ``report.timings``; what the user must be told, to ``report.warnings``."""
-    result = StaticResult(np.zeros_like(prep.vertices))
+    result = StaticResult(np.zeros(prep.vertices.shape))  # calloc: only the pages written become resident
     for i, s in enumerate(states):
         note(report.warnings, radii(i, s))
     labels = [i for i, s in enumerate(states) if s.on]

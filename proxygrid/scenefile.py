@@ -63,7 +63,8 @@ __all__ = ["FORMATS", "Output", "SceneFile", "SceneSpec", "load_scene", "read_sc
 #: Output file formats, as written by `save_mesh`.
 FORMATS = tuple(suffix.lstrip(".") for suffix in MESH_SUFFIXES)
 
-TOP_KEYS = ("mesh", "frames", "fps", "dt", "start_frame", "scheme", "max_substeps", "material", "force", "grid", "output", "render")
+TOP_KEYS = ("mesh", "frames", "fps", "dt", "start_frame", "scheme", "max_substeps",
+            "material", "force", "grid", "output", "render")
 FORCE_KEYS = ("center", "direction", "magnitude", "force_radius", "deform_radius", "kind", "end")
 #: The [[force]] keys every force needs (``direction`` too, but for a radial force; ``end`` for a line force).
 FORCE_REQUIRED = ("center", "magnitude", "force_radius", "deform_radius")
