@@ -174,8 +174,8 @@ def test_syntax_errors_name_the_file_and_line(scene_dir):
     ('[output]\nfromat = "ply"', "output.fromat: unknown key; did you mean 'format'?"),
     (FORCE + 'centre = [0, 0, 0]', "force[1].centre: unknown key; did you mean 'center'?"),
     (FORCE + FORCE + 'radius = 1', "force[2].radius: unknown key; did you mean 'force_radius'?"),
-    ('zzz = 1', "zzz: unknown key; expected one of mesh, frames, fps, dt, start_frame, scheme, material, "
-                "force, grid, output, render"),
+    ('zzz = 1', "zzz: unknown key; expected one of mesh, frames, fps, dt, start_frame, scheme, max_substeps, "
+                "material, force, grid, output, render"),
 ])
 def test_unknown_keys_name_the_nearest_valid_key(scene_dir, text, expected):
     assert error_of(scene_file(scene_dir, 'mesh = "sheet.obj"\n' + text + "\n")) == expected
