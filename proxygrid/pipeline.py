@@ -21,7 +21,7 @@ import numpy as np
 from solver import Coefficients
 
 from . import writeback
-from ._errors import ProxygridError, SceneError
+from ._errors import ProxygridError, ProxygridMemoryError, SceneError
 from ._tolerances import MIN_ACTIVE_NODES
 from ._warn import followed, left_still, missed, note, peak, radii, subject
 from .flatten.piece import anchor_of, flatten_piece
@@ -186,6 +186,8 @@ def _solve_alone(prep: PreparedMesh, piece: Piece, selection: Any, states: Seque
         proxy = build_grid(cut, flat, states, region=options.region, resolution=options.resolution,
                            spacing=options.spacing)
         _add(timings, "grid", t)
+    except ProxygridMemoryError:
+        raise  # the run, not the piece, cannot go on (proxygrid.budget)
     except ProxygridError as err:
         _add(timings, "projection", t)
         parts = split_at_folds(prep, piece, anchor_of(states, selection.shapes)) if may_split else []
@@ -285,7 +287,7 @@ def static_path(
     select, cut, flatten and grid per group (`build_grids`), then solve and transfer per grid.
     ``states`` are the user's forces in order (their indices name them in warnings). Seconds by
     stage are added to ``report.timings``; what the user must be told, to ``report.warnings``."""
-    result = StaticResult(np.zeros_like(prep.vertices))
+    result = StaticResult(np.zeros(prep.vertices.shape))  # calloc: only the pages written become resident
     for i, s in enumerate(states):
         note(report.warnings, radii(i, s))
     labels = [i for i, s in enumerate(states) if s.on]

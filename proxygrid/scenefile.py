@@ -53,7 +53,7 @@ from pathlib import Path
 from typing import Any
 
 from . import _validate
-from ._errors import ProxygridError, SceneError
+from ._errors import ProxygridError, ProxygridMemoryError, SceneError
 from .model import MATERIAL_FIELDS, Force, Material
 from .registry import (DEFAULT_FORCE_KIND, DEFAULT_OUTPUT_FORMAT, DEFAULT_REGION, FORCE_KINDS, OUTPUT_FORMATS, REGIONS,
                        kinds_with, projection_names)
@@ -63,8 +63,8 @@ __all__ = ["FORMATS", "Output", "SceneFile", "SceneSpec", "load_scene", "read_sc
 #: Output file formats (`proxygrid.registry.OUTPUT_FORMATS`), the default first.
 FORMATS = tuple(OUTPUT_FORMATS)
 
-TOP_KEYS = ("mesh", "frames", "fps", "dt", "start_frame", "scheme", "rho_inf", "material", "force", "grid", "output",
-            "render", "sweep")  # [sweep]: read by `proxygrid.sweep_cases`, not here
+TOP_KEYS = ("mesh", "frames", "fps", "dt", "start_frame", "scheme", "rho_inf", "max_substeps", "material", "force",
+            "grid", "output", "render", "sweep")  # [sweep]: read by `proxygrid.sweep_cases`, not here
 FORCE_KEYS = ("center", "direction", "magnitude", "force_radius", "deform_radius", "kind", "end")
 #: The [[force]] keys every force needs (``direction`` too, but for a radial force; ``end`` for a line force).
 FORCE_REQUIRED = ("center", "magnitude", "force_radius", "deform_radius")
@@ -162,7 +162,8 @@ def build_scene(spec: SceneSpec, mesh: Any = None) -> Any:
         scene = Scene(spec.mesh if mesh is None else mesh, material=spec.material, forces=spec.forces, **spec.options)
     except ProxygridError as err:
         message = re.sub(rf"^({'|'.join(GRID_KEYS)})(?=[=:])", r"grid.\1", _one_line(err))
-        raise SceneError(f"{_label(spec.path)}: {message}") from None
+        kind = ProxygridMemoryError if isinstance(err, MemoryError) else SceneError
+        raise kind(f"{_label(spec.path)}: {message}") from None
     return scene
 
 
@@ -357,6 +358,8 @@ class _Reader:
                 options[key] = self.number(key, doc[key])
         if "start_frame" in doc:
             options["start_frame"] = self.integer("start_frame", doc["start_frame"])
+        if "max_substeps" in doc:
+            options["max_substeps"] = self.integer("max_substeps", doc["max_substeps"])
         if "scheme" in doc:
             options["scheme"] = self.string("scheme", doc["scheme"])
         if "rho_inf" in doc:  # its range, and that only generalized-alpha takes one: Scene says

@@ -9,6 +9,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import _validate as check
+from . import footprint
 from ._errors import SolverError
 from .banded import factorize as banded_factorize
 from .coefficients import Coefficients
@@ -39,7 +40,9 @@ _mass_and_damping_shift = mass_and_damping_shift
 def _factorize(a: sp.csr_matrix):
     """The system matrix factorized (SPD, or nonsymmetric with a curved edge): as a band after RCM
     (banded Cholesky, or LU with partial pivoting), or SuperLU where the band is wide
-    (`solver.banded`, issue 16: the faster, measured)."""
+    (`solver.banded`, issue 16: the faster, measured); refused first if it would not fit in memory
+    (the banded LU's bound, the largest of the three)."""
+    footprint.check_factorization(a, "banded-lu")
     return banded_factorize(a)
 
 
@@ -434,6 +437,8 @@ class Stepper:
     def _dense_solve(self, rhs: np.ndarray) -> np.ndarray:
         """The thesis's way: assemble the system afresh and solve it densely."""
         op = assemble(self.shape, self.h, self.coefficients, self.mask, edge=self.edge, metric=self.metric)
+        n = op.K.shape[0]
+        footprint.check_fits(8 * n * n, f"the dense backend's system of {n} unknowns")
         a = op.K.toarray()
         a[np.diag_indices_from(a)] += mass_and_damping_shift(self.coefficients, self.dt, self.scheme, self.rho_inf)
         return np.linalg.solve(a, rhs)
