@@ -7,12 +7,13 @@ The affected vertices of a mesh are flattened onto a regular (u,v) grid, the dyn
 pyvista and vtk only when something renders.
 """
 
-from ._errors import MeshError, ProxygridError, ProxygridWarning, SceneError
+from ._errors import MeshError, ProxygridError, ProxygridMemoryError, ProxygridWarning, SceneError
 from .deform import DeformReport, deform
 from .mesh import Mesh, load_mesh, save_mesh
 from .model import Force, Material
 from .scene import Frame, Scene
 from .scenefile import SceneFile, load_scene
+from .sweep_driver import sweep
 
 __all__ = [
     "DeformReport",
@@ -22,6 +23,7 @@ __all__ = [
     "Mesh",
     "MeshError",
     "ProxygridError",
+    "ProxygridMemoryError",
     "ProxygridWarning",
     "Scene",
     "SceneError",
@@ -30,4 +32,5 @@ __all__ = [
     "load_mesh",
     "load_scene",
     "save_mesh",
+    "sweep",
 ]

@@ -2,11 +2,13 @@
 
 ::
 
-    proxygrid run SCENE.toml [--out DIR] [--frames A:B] [--format obj|ply] [--json FILE] [--overwrite]
+    proxygrid run SCENE.toml [--out DIR] [--frames A:B] [--format obj|ply|usd|pc2] [--json FILE|-] [--overwrite]
     proxygrid deform MESH --center X,Y,Z --direction X,Y,Z --magnitude M --force-radius r
                           --deform-radius R [--kind sphere|line|radial] [--end X,Y,Z]
                           [--frames A:B | --static] --out DIR [material and scene options]
     proxygrid demo [--out DIR]
+    proxygrid sweep SCENE.toml --set KEY=VALUES ... [--workers N | --scheduler tcp://HOST:PORT] [run's options]
+    proxygrid render DIR [--workers N | --scheduler tcp://HOST:PORT] [render options]
     proxygrid view MESH [SCENE.toml] [--save FILE.toml]
 
 Frames go to ``DIR/<mesh name>.0001.obj`` (the frame number zero-padded to 4 digits), a static
@@ -28,12 +30,12 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from solver.stepper import SCHEMES
-
 from ._errors import ProxygridError
+from .budget import MANY_SUBSTEPS
 from .cli_commands import DEMO_OUT, cmd_demo, cmd_deform, cmd_run
 from .cli_render import glue_axis_values
 from .cli_view import UP_HELP, add_view
+from .cli_sweep import add_render, add_sweep
 from .cli_options import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,
@@ -52,7 +54,13 @@ from .cli_options import (
     vector,
 )
 from .registry import (
+    DEFAULT_DT,
+    DEFAULT_RHO_INF,
+    DEFAULT_SCHEME,
+    SCHEME_NAMES,
     DEFAULT_FORCE_KIND,
+    DEFAULT_OUTPUT_FORMAT,
+    OUTPUT_FORMATS,
     DEFAULT_PROJECTION,
     DEFAULT_REGION,
     FORCE_KINDS,
@@ -93,10 +101,13 @@ def _choices_help(entries: dict, names: Sequence[str], default: str) -> str:
 def _output_options(parser: argparse.ArgumentParser, *, out_help: str) -> None:
     group = parser.add_argument_group("output")
     group.add_argument("--out", type=Path, metavar="DIR", help=out_help)
-    group.add_argument("--format", choices=FORMATS, help=f"file format of the frames (default {FORMATS[0]})")
-    group.add_argument("--json", type=Path, metavar="FILE", help="write the per-frame stats and the summary as JSON")
+    group.add_argument("--format", choices=FORMATS, help="how the frames are written - " + _choices_help(
+        OUTPUT_FORMATS, FORMATS, DEFAULT_OUTPUT_FORMAT))
+    group.add_argument("--json", type=Path, metavar="FILE",
+                       help="write the per-frame stats and the summary as JSON (- : to stdout)")
     group.add_argument("--overwrite", action="store_true", help="replace existing frame files (and FILE)")
-    group.add_argument("-q", "--quiet", action="store_true", help="no progress bar and no summary")
+    group.add_argument("-q", "--quiet", action="store_true",
+                       help="no progress (bar on a terminal, lines otherwise) and no summary")
 
 
 def _render_options(parser: argparse.ArgumentParser, *, demo: bool = False) -> None:
@@ -159,9 +170,18 @@ def _scene_options(deform: argparse.ArgumentParser) -> None:
         material.add_argument(f"--{name}", type=number, metavar="X", help=text)
     scene = deform.add_argument_group("time and grid")
     scene.add_argument("--fps", type=number, help="frames per second (default 24)")
-    scene.add_argument("--dt", type=number, help="largest substep in seconds (default 1/240)")
+    scene.add_argument("--dt", type=number, metavar="S",
+                       help=f"largest substep in seconds (default 1/{round(1 / DEFAULT_DT)}); a frame is "
+                            "ceil((1/fps)/dt) equal substeps")
     scene.add_argument("--start-frame", type=integer, metavar="N", help="the frame showing the rest mesh (default 1)")
-    scene.add_argument("--scheme", choices=SCHEMES, help=f"time scheme (default {SCHEMES[0]})")
+    scene.add_argument("--scheme", choices=SCHEME_NAMES,
+                       help=f"time scheme (default {DEFAULT_SCHEME}: second order, damps only the grid's "
+                            "stiffest modes; euler: first order, damps every wobble; newmark: second order, "
+                            "no damping)")
+    scene.add_argument("--rho-inf", type=number, metavar="R",
+                       help=f"{DEFAULT_SCHEME} only, in [0, 1] (default {DEFAULT_RHO_INF}): what a substep keeps "
+                            "of the grid's stiffest, grid-scale jitter; 1 keeps it all (newmark), 0 removes it "
+                            "at once; the slow wobble you animate is kept either way")
     scene.add_argument("--resolution", type=integer, metavar="N", help="proxy-grid nodes per side (default 33)")
     scene.add_argument("--spacing", type=number, metavar="H", help="proxy-grid spacing instead of --resolution")
     scene.add_argument("--projection", choices=projection_names(),
@@ -171,17 +191,31 @@ def _scene_options(deform: argparse.ArgumentParser) -> None:
     scene.add_argument("--u-axis", type=vector, metavar="X,Y,Z", help="3D direction the grid's u follows")
 
 
+def _limit_options(parser: argparse.ArgumentParser) -> None:
+    """Limits on what a run may take (proxygrid.budget)."""
+    group = parser.add_argument_group("limits")
+    group.add_argument("--max-substeps", type=integer, metavar="N",
+                       help="refuse a dt that needs more than N substeps a frame (a scene file's max_substeps; "
+                            f"above {MANY_SUBSTEPS} a frame a run warns before it starts)")
+
+
 def _add_run(commands: argparse._SubParsersAction) -> None:
     run = commands.add_parser(
         "run", help="run a TOML scene file and write its frames", formatter_class=_FORMATTER,
         description="Run a TOML scene file (see the README, 'Scene files') and write its frames to "
                     "DIR/<mesh name>.0001.obj, ...", allow_abbrev=False)
     run.add_argument("scene", type=Path, metavar="SCENE.toml", help="the scene file")
-    run.add_argument("--frames", type=frame_range, metavar="A:B",
-                     help="frames to write, both included (default: the file's frames)")
-    _output_options(run, out_help="output folder, created if missing (default: the file's [output] dir)")
-    _render_options(run)
+    _run_options(run)
+    _limit_options(run)
     run.set_defaults(handler=cmd_run)
+
+
+def _run_options(parser: argparse.ArgumentParser) -> None:
+    """``run``'s frames, output and render options (``sweep`` takes the same, per case)."""
+    parser.add_argument("--frames", type=frame_range, metavar="A:B",
+                        help="frames to write, both included (default: the file's frames)")
+    _output_options(parser, out_help="output folder, created if missing (default: the file's [output] dir)")
+    _render_options(parser)
 
 
 def _add_deform(commands: argparse._SubParsersAction) -> None:
@@ -200,6 +234,7 @@ def _add_deform(commands: argparse._SubParsersAction) -> None:
     _scene_options(deform)
     _output_options(deform, out_help="output folder, created if missing (required)")
     _render_options(deform)
+    _limit_options(deform)
     deform.set_defaults(handler=cmd_deform)
 
 
@@ -219,7 +254,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = OptionParser(
         prog=PROG,
         description="Elastic deformation of triangle meshes on a virtual (u,v) proxy grid.",
-        epilog="Exit status: 0 success, 2 bad input (one line on stderr), 130 interrupted.\n"
+        epilog="Exit status: 0 success, 1 some sweep case failed, 2 bad input (one line on stderr), "
+               "130 interrupted.\n"
                "Run 'proxygrid COMMAND --help' for a command's options.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         allow_abbrev=False,
@@ -229,6 +265,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run(commands)
     _add_deform(commands)
     _add_demo(commands)
+    add_sweep(commands, _run_options, _FORMATTER)
+    add_render(commands, _render_options, _FORMATTER)
     add_view(commands)
     return parser
 
@@ -252,7 +290,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"{PROG} {version('proxygrid')}")
             return EXIT_OK
         if args.command is None:
-            raise CommandError("COMMAND: required: run, deform, demo or view (see proxygrid --help)")
+            raise CommandError("COMMAND: required: run, deform, demo, sweep, render or view (see proxygrid --help)")
         return args.handler(args)
     except (CommandError, ProxygridError) as err:
         return _error(" ".join(str(err).split()))
@@ -262,6 +300,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if type(err).__module__.split(".")[0] not in ("solver", "transfer"):
             raise
         return _error(" ".join(str(err).split()))
+    except MemoryError as err:
+        # what no estimate caught (the estimates refuse with a ProxygridMemoryError above)
+        return _error(f"out of memory: {' '.join(str(err).split()) or 'MemoryError'}")
     except OSError as err:
         return _error(f"{err.filename or 'output'}: {err.strerror or err}")
     except KeyboardInterrupt:

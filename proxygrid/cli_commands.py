@@ -6,6 +6,7 @@ Force kinds and regions, and what each needs, are read from `proxygrid.registry`
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -13,13 +14,14 @@ from ._errors import ProxygridError
 from ._validate import first_unfit_force
 from .cli_job import Job, execute
 from .cli_options import EXIT_OK, CommandError, as_flags, one_flag, or_list
-from .registry import DEFAULT_FORCE_KIND, DEFAULT_REGION, FORCE_KINDS, REGIONS, kinds_with
+from .registry import DEFAULT_FORCE_KIND, DEFAULT_OUTPUT_FORMAT, DEFAULT_REGION, FORCE_KINDS, REGIONS, kinds_with
 
 #: Where ``proxygrid demo`` finds its scene: the project's data/ folder (an editable install).
 DEMO_SCENE = Path(__file__).resolve().parents[1] / "data" / "demo.toml"
 DEMO_OUT = Path("proxygrid-demo")
 #: The Scene keywords ``deform`` takes from its flags of the same names.
-SCENE_OPTIONS = ("fps", "dt", "start_frame", "scheme", "resolution", "spacing", "projection", "region", "u_axis")
+SCENE_OPTIONS = ("fps", "dt", "start_frame", "scheme", "rho_inf", "resolution", "spacing", "projection", "region",
+                 "u_axis", "max_substeps")
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -30,13 +32,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     frames = args.frames or spec.frames
     if frames is None:
         raise CommandError(f"--frames: {args.scene} sets no frames = [first, last]; pass --frames A:B")
+    if getattr(args, "max_substeps", None) is not None:
+        spec.options["max_substeps"] = args.max_substeps
     out = args.out if args.out is not None else spec.output.dir
     if out is None:
         raise CommandError(f"--out: required ({args.scene} has no [output] dir)")
     return execute(Job(
         build=lambda: build_scene(spec), mesh=spec.mesh, frames=frames, static_frame=frames[0], out=out,
         format=args.format or spec.output.format, json=args.json, overwrite=args.overwrite, quiet=args.quiet,
-        command="run", scene_file=args.scene, render=_render_request(args, spec.render), movie=args.movie))
+        command="run", scene_file=args.scene, render=_render_request(args, spec.render), movie=args.movie,
+        look=_render_values(args, spec.render)))
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
@@ -49,7 +54,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         args.out = DEMO_OUT
     status = cmd_run(args)
     if status == EXIT_OK and not args.quiet:
-        print(f"demo frames are in {args.out.resolve()}")
+        print(f"demo frames are in {args.out.resolve()}", file=sys.stderr if str(args.json) == "-" else sys.stdout)
     return status
 
 
@@ -108,8 +113,16 @@ def cmd_deform(args: argparse.Namespace) -> int:
     start = options.get("start_frame", 1)
     return execute(Job(
         build=build, mesh=mesh, frames=args.frames, static_frame=start, out=args.out,
-        format=args.format or "obj", json=args.json, overwrite=args.overwrite, quiet=args.quiet,
-        command="deform", render=_render_request(args, {}), movie=args.movie))
+        format=args.format or DEFAULT_OUTPUT_FORMAT, json=args.json, overwrite=args.overwrite, quiet=args.quiet,
+        command="deform", render=_render_request(args, {}), movie=args.movie,
+        look=_render_values(args, {})))
+
+
+def _render_values(args: argparse.Namespace, from_file: dict[str, Any]) -> dict[str, Any]:
+    """The RenderOptions keywords a command asks for: the scene file's [render], then the flags."""
+    flags = {"size": args.size, "background": args.background, "camera": args.camera, "overlays": args.overlays,
+             "sphere_style": args.sphere_style, "up": args.up, "view": args.view, "color": args.color}
+    return {**from_file, **{k: v for k, v in flags.items() if v is not None}}
 
 
 def _render_request(args: argparse.Namespace, from_file: dict[str, Any]) -> Any:
@@ -123,10 +136,7 @@ def _render_request(args: argparse.Namespace, from_file: dict[str, Any]) -> Any:
         return None
     from .render_options import RenderOptions
 
-    flags = {"size": args.size, "background": args.background, "camera": args.camera, "overlays": args.overlays,
-             "sphere_style": args.sphere_style, "up": args.up, "view": args.view, "color": args.color}
-    values = {**from_file, **{k: v for k, v in flags.items() if v is not None}}
     try:
-        return RenderOptions(**values).checked()
+        return RenderOptions(**_render_values(args, from_file)).checked()
     except ProxygridError as err:
         raise CommandError(f"--{one_flag(str(err))}") from None

@@ -7,6 +7,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from . import budget
 from ._errors import ProxygridError
 from ._warn import emit
 from .mesh import load_mesh
@@ -26,6 +27,20 @@ def _checked_forces(forces: Any) -> list[Force]:
         if not isinstance(f, Force):
             raise ProxygridError(f"forces[{i}]: expected a proxygrid.Force, got {type(f).__name__}")
     return list(forces)
+
+
+def _moved_copy(m: Any, result: Any) -> np.ndarray:
+    """The loaded vertices plus the displacement, written only where the grids moved something (no
+    whole-mesh temporaries besides the copy returned)."""
+    out = m.vertices.copy()
+    if not result.grids:
+        return out
+    moved = np.zeros(len(m.welded_vertices), dtype=bool)
+    for g in result.grids:
+        moved[g.moved] = True
+    rows = np.flatnonzero(moved if len(moved) == len(out) else moved[m.weld_index])
+    out[rows] += result.displacement[m.weld_index[rows]]
+    return out
 
 
 def deform(
@@ -76,13 +91,15 @@ def deform(
     -----
     ProxygridWarning
         For each thing the user must be told (also in ``report.warnings``): a force's region that
-        catches no vertex, a piece left unmoved (a closed piece or an open sheet wholly inside the
-        sphere, a piece no map can flatten, one too small for the grid), a force radius beyond the
-        deformation radius, a peak displacement beyond it.
+        catches no vertex, a piece not solved alone (a closed piece or an open sheet wholly inside
+        the sphere, a piece no map can flatten, one too small for the grid, a layer on a larger
+        piece) that was made to follow the solved surface it sits on or, with none near, left
+        unmoved, a force radius beyond the deformation radius, a peak displacement beyond it.
     """
-    m = load_mesh(mesh)
     options = GridOptions.checked(resolution, spacing, projection, region, u_axis)
     forces = _checked_forces(forces)
+    budget.check_options(options, forces)  # before the mesh is read
+    m = load_mesh(mesh)
     material = Material() if material is None else material
     if not isinstance(material, Material):
         raise ProxygridError(f"material: expected a proxygrid.Material, got {type(material).__name__}")
@@ -90,9 +107,11 @@ def deform(
     mat = material.at(frame)
     report = DeformReport() if report is None else report
     before = len(report.warnings)
-    result = static_path(prepared(m), [f.at(frame) for f in forces], mat.coefficients, mat.slopes, options, report)
-    t = time.perf_counter()
-    out = m.vertices + m.unweld(result.displacement)
+    with budget.memory_errors("deform"):
+        result = static_path(prepared(m), [f.at(frame) for f in forces], mat.coefficients, mat.slopes, options,
+                             report)
+        t = time.perf_counter()
+        out = _moved_copy(m, result)
     report.add_time("transfer", time.perf_counter() - t)
     emit(report.warnings[before:])
     return out

@@ -16,9 +16,12 @@ welded view : the physics runs on the mesh welded by position. ``weld_index`` (n
     dropped (``welded_face_index`` says which faces they are); ``Mesh.unweld`` brings welded values back
     to the loaded vertices.
 
-Writing keeps the loaded vertex count and order, the faces and the UVs, and recomputes vertex normals
-for the new shape. Importing this module imports numpy and scipy only: trimesh is imported when a
-trimesh object is passed in, pyvista only when a pyvista object is.
+Writing carries the input file's own numbering (``Mesh.layout``, `proxygrid.layout`): its
+positions (OBJ ``v`` lines, unused ones at rest; the PLY vertex element), its faces as written (quads
+and polygons kept, ``vt``/``vn`` per corner) and its UVs, with vertex normals recomputed for the new
+shape; a mesh made from arrays is written in its loaded order. Importing this module imports numpy
+and scipy only: trimesh is imported when a trimesh object is passed in, pyvista only when a pyvista
+object is.
 """
 
 from __future__ import annotations
@@ -31,7 +34,7 @@ from typing import IO, TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.sparse import coo_matrix
+from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
@@ -39,6 +42,7 @@ from . import _atomic, obj, ply
 from ._errors import MeshError
 from ._tolerances import NORMAL_MATCH_TOLERANCE, WELD_TOLERANCE
 from ._validate import mesh_array, mesh_faces
+from .layout import FileLayout, layout_of
 from .topology import face_normals
 
 if TYPE_CHECKING:
@@ -70,6 +74,9 @@ class Mesh:
         Texture coordinates it came with.
     normals : (n, 3) float or None
         Vertex normals it came with.
+    layout : FileLayout or None
+        How the loaded vertices and triangles sit in the file (`proxygrid.layout`): its positions
+        (unused ones too), its faces as written; set by the file readers. Written frames carry it.
 
     Raises
     ------
@@ -91,6 +98,7 @@ class Mesh:
     source: Path | None = None
     uv: NDArray[np.float64] | None = None
     normals: NDArray[np.float64] | None = None
+    layout: FileLayout | None = None
     weld_index: NDArray[np.int64] = field(init=False)
     welded_vertices: NDArray[np.float64] = field(init=False)
     welded_faces: NDArray[np.int64] = field(init=False)
@@ -106,25 +114,16 @@ class Mesh:
         normals = (
             None if self.normals is None else mesh_array(label, "normals", self.normals, 3, n)
         )
-        weld_index, first = _weld(vertices)
-        welded_faces_all = weld_index[faces]
-        keep = (
-            (welded_faces_all[:, 0] != welded_faces_all[:, 1])
-            & (welded_faces_all[:, 1] != welded_faces_all[:, 2])
-            & (welded_faces_all[:, 2] != welded_faces_all[:, 0])
-        )
-        # a face repeated on the same three welded corners in the same winding counts once: copies
-        # would make every edge of it non-manifold and cut the surface apart there (a face and its
-        # reverse, a two-sided sliver, are both kept)
-        if keep.any():
-            kept = welded_faces_all[keep]
-            corners = np.take_along_axis(
-                kept, (np.argmin(kept, axis=1)[:, None] + np.arange(3)) % 3, axis=1
-            )
-            _, first_copy = np.unique(corners, axis=0, return_index=True)
-            unique = np.zeros(int(keep.sum()), dtype=bool)
-            unique[first_copy] = True
-            keep[np.flatnonzero(keep)[~unique]] = False
+        if self.layout is not None and len(self.layout.vertex_of) != n:
+            raise MeshError(f"{label}: layout has {len(self.layout.vertex_of)} loaded vertices, the mesh {n}")
+        weld_index, first, tree = _weld(vertices)
+        # a mesh without duplicates welds to itself: its welded arrays are its own (read-only) ones
+        identity = len(first) == n
+        welded_faces_all = faces if identity else weld_index[faces]
+        keep = _kept_faces(welded_faces_all)
+        all_kept = bool(keep.all())
+        if identity:
+            self.__dict__["kdtree"] = tree  # the weld's tree is the welded vertices' tree
         values = {
             "source": source,
             "name": str(self.name),
@@ -132,9 +131,10 @@ class Mesh:
             "faces": faces,
             "uv": uv,
             "normals": normals,
+            "layout": self.layout,
             "weld_index": weld_index,
-            "welded_vertices": vertices[first],
-            "welded_faces": welded_faces_all[keep],
+            "welded_vertices": vertices if identity else vertices[first],
+            "welded_faces": welded_faces_all if all_kept else welded_faces_all[keep],
             "welded_face_index": np.flatnonzero(keep).astype(np.int64),
         }
         for key, value in values.items():
@@ -206,6 +206,13 @@ class Mesh:
             result[~ok] = np.divide(given, given_length, out=np.zeros_like(given),
                                     where=given_length > 0)
         return result
+
+    def file_vertices(self, vertices: ArrayLike | None = None) -> NDArray[np.float64]:
+        """(p, 3) positions in the file's own order (its ``v`` lines or PLY vertex element, unused
+        ones at rest) from `vertices` (n, 3) in the loaded order (default: the loaded shape); a
+        mesh made from arrays is its own file order."""
+        verts = self.vertices if vertices is None else self._check_shape(vertices, "vertices")
+        return layout_of(self).file_positions(verts)
 
     @property
     def _label(self) -> str:
@@ -304,7 +311,7 @@ def _load_file(path: Path, name: str | None) -> Mesh:
     read = obj.read_obj if suffix == ".obj" else ply.read_ply
     arrays = read(label, data)
     return Mesh(arrays.vertices, arrays.faces, name=name or path.stem, source=path.resolve(),
-                uv=arrays.uv, normals=arrays.normals)
+                uv=arrays.uv, normals=arrays.normals, layout=arrays.layout)
 
 
 def _from_trimesh(source: Any, name: str | None) -> Mesh:
@@ -383,26 +390,59 @@ def _from_pyvista(poly: Any, name: str) -> Mesh:
     )
 
 
-def _weld(vertices: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """Weld by position: (weld_index (n,), index of each welded vertex's first copy (w,)).
+def _weld(vertices: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64], cKDTree]:
+    """Weld by position: (weld_index (n,), index of each welded vertex's first copy (w,), the
+    KD-tree over ``vertices``).
 
     Vertices within WELD_TOLERANCE * bbox diagonal are joined (transitively); welded vertices are
-    numbered in order of their first copy, so a mesh without duplicates welds to itself.
+    numbered in order of their first copy, so a mesh without duplicates welds to itself. Linear
+    after the KD-tree: no sort of the vertices.
     """
     n = len(vertices)
     diagonal = float(np.linalg.norm(np.ptp(vertices, axis=0)))
     radius = WELD_TOLERANCE * diagonal
-    pairs = cKDTree(vertices).query_pairs(radius, output_type="ndarray")
+    tree = cKDTree(vertices)
+    pairs = tree.query_pairs(radius, output_type="ndarray")
     if len(pairs) == 0:
         identity = np.arange(n, dtype=np.int64)
-        return identity, identity.copy()
+        return identity, identity, tree
     graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    _, labels = connected_components(graph, directed=False)
-    _, first, inverse = np.unique(labels, return_index=True, return_inverse=True)
-    order = np.argsort(first, kind="stable")
-    rank = np.empty_like(order)
-    rank[order] = np.arange(len(order))
-    return rank[inverse.reshape(-1)].astype(np.int64), first[order].astype(np.int64)
+    count, labels = connected_components(graph, directed=False)
+    first = np.full(count, n, dtype=np.int64)
+    np.minimum.at(first, labels, np.arange(n, dtype=np.int64))  # each group's first copy
+    is_first = np.zeros(n, dtype=bool)
+    is_first[first] = True
+    rank_at = np.cumsum(is_first) - 1  # welded number of the group whose first copy sits there
+    return rank_at[first[labels]].astype(np.int64), np.flatnonzero(is_first).astype(np.int64), tree
+
+
+def _kept_faces(faces: NDArray[np.int64]) -> NDArray[np.bool_]:
+    """Which faces the welded mesh keeps: not degenerate (two corners on one vertex), and the first
+    copy of a face repeated on the same three corners in the same winding (copies would make every
+    edge of it non-manifold and cut the surface apart there; a face and its reverse, a two-sided
+    sliver, are both kept).
+
+    Linear: a repeat also repeats its directed edge from its lowest corner, so only faces whose such
+    edge occurs twice (counted in a sparse matrix, a bucket sort by row) are compared exactly.
+    """
+    keep = (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 2] != faces[:, 0])
+    if not keep.any():
+        return keep
+    kept = np.flatnonzero(keep)
+    low = np.argmin(faces[kept], axis=1)
+    a = faces[kept, low]
+    b = faces[kept, (low + 1) % 3]
+    w = int(faces.max()) + 1
+    counts = csr_matrix((np.ones(len(kept), dtype=np.int32), (a, b)), shape=(w, w))
+    twice = np.flatnonzero(np.asarray(counts[a, b]).ravel() > 1)
+    if twice.size:
+        cand = kept[twice]
+        corners = np.take_along_axis(faces[cand], (low[twice][:, None] + np.arange(3)) % 3, axis=1)
+        _, first_copy = np.unique(corners, axis=0, return_index=True)
+        repeat = np.ones(len(cand), dtype=bool)
+        repeat[first_copy] = False
+        keep[cand[repeat]] = False
+    return keep
 
 
 
@@ -449,8 +489,10 @@ def save_mesh(
     -----
     Vertex normals are recomputed for the new shape (`Mesh.compute_normals`). The file is written
     to a temporary file in the same directory and moved over `path` with os.replace; the temporary
-    file is removed if anything fails. OBJ readers drop vertices no face uses, so a mesh with such
-    vertices reloads from OBJ with fewer vertices (PLY keeps them).
+    file is removed if anything fails; a symlink is written through, a device or FIFO in place. A
+    mesh read from a file is written in that file's own numbering (`proxygrid.layout`): an OBJ
+    source's text with its ``v`` and ``vn`` lines rewritten, a PLY with its vertex element and
+    polygons; `vertices` is still given in the loaded order.
     """
     target = Path(path)
     label = str(target)
@@ -472,7 +514,7 @@ def save_mesh(
         if suffix == ".obj":
             obj.write_obj(fh, mesh, verts, normals)
         else:
-            ply.write_ply(fh, mesh, verts, normals, binary=encoding != "ascii")
+            ply.write_ply(fh, mesh, verts, normals, binary=None if encoding is None else encoding == "binary")
 
     try:
         _atomic.write_atomic(target, write)

@@ -36,7 +36,7 @@ from .scene import Frame, Scene
 
 __all__ = [
     "OVERLAYS", "SPHERE_STYLES", "VIEWS", "RenderOptions", "RenderSummary", "check_options", "frame_path",
-    "render_frames", "warm_up", "write_movie",
+    "render_frames", "sequence_look", "warm_up", "write_movie",
 ]
 
 
@@ -64,8 +64,10 @@ def check_options(options: RenderOptions) -> RenderOptions:
     return options
 
 
-def _camera_and_colors(todo: Any, view: MeshView, options: RenderOptions) -> tuple[list, tuple[float, float]]:
-    """The sequence's one camera (framed on the model or on the regions) and its color range."""
+def sequence_look(todo: Any, view: MeshView, options: RenderOptions) -> tuple[Any, tuple[float, float]]:
+    """(camera, color range) of a whole sequence: the camera framed on every frame (on the model, or
+    on the regions with ``view="region"``) unless given, and the displacement range of every frame
+    (unless ``clim`` is given)."""
     explicit = not isinstance(options.camera, str)
     points, top = survey(todo, view.surface, options.overlays, full=not explicit or options.clim is None,
                          region=options.view == "region")
@@ -94,6 +96,7 @@ def render_frames(
     overwrite: bool = False,
     copy_unchanged: bool = True,
     on_frame: Callable[[Frame, str], None] | None = None,
+    look: tuple[Any, tuple[float, float]] | None = None,
 ) -> RenderSummary:
     """Render frames off-screen to ``out_dir/<name>.0001.png`` and so on.
 
@@ -121,6 +124,9 @@ def render_frames(
         Copy the image of a frame that draws the same as the one before (default True).
     on_frame : callable, optional
         Called with each frame and "rendered" or "copied" once its image is written.
+    look : (camera, color range), optional
+        The `sequence_look` of a whole sequence these frames are part of (``proxygrid render DIR``
+        draws a sequence in parts, each as the whole would be drawn); default: these frames' own.
 
     Returns
     -------
@@ -145,7 +151,7 @@ def render_frames(
     name = todo.scene.mesh.name if name is None else str(name)
     targets = image_targets(out_dir, name, todo.numbers, paths, overwrite)
     view = MeshView(todo.scene.mesh)
-    camera, colors = _camera_and_colors(todo, view, options)
+    camera, colors = sequence_look(todo, view, options) if look is None else look
     ink = text_color(options.background)
     stage = Stage(options, view, colors, camera, ink)
     label = FrameLabel(ink, options.size[1]) if options.frame_label else None

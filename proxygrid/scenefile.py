@@ -34,7 +34,7 @@ options and where the frames go::
     resolution = 33
 
     [output]
-    format = "obj"
+    format = "obj"                         # obj | ply (one file per frame), usd | pc2 (one cache)
 
 Every error is a `SceneError` whose one-line message starts with the file's name and names the key:
 ``scene.toml: force[1].magnitude: expected a number, got 'big'``. ``force[k]`` is the k-th
@@ -50,20 +50,21 @@ import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 from . import _validate
-from ._errors import ProxygridError, SceneError
-from .mesh import MESH_SUFFIXES
+from ._errors import ProxygridError, ProxygridMemoryError, SceneError
 from .model import MATERIAL_FIELDS, Force, Material
-from .registry import DEFAULT_FORCE_KIND, DEFAULT_REGION, FORCE_KINDS, REGIONS, kinds_with, projection_names
+from .registry import (DEFAULT_FORCE_KIND, DEFAULT_OUTPUT_FORMAT, DEFAULT_REGION, FORCE_KINDS, OUTPUT_FORMATS, REGIONS,
+                       kinds_with, projection_names)
 
 __all__ = ["FORMATS", "Output", "SceneFile", "SceneSpec", "load_scene", "read_scene_file"]
 
-#: Output file formats, as written by `save_mesh`.
-FORMATS = tuple(suffix.lstrip(".") for suffix in MESH_SUFFIXES)
+#: Output file formats (`proxygrid.registry.OUTPUT_FORMATS`), the default first.
+FORMATS = tuple(OUTPUT_FORMATS)
 
-TOP_KEYS = ("mesh", "frames", "fps", "dt", "start_frame", "scheme", "material", "force", "grid", "output", "render")
+TOP_KEYS = ("mesh", "frames", "fps", "dt", "start_frame", "scheme", "rho_inf", "max_substeps", "material", "force",
+            "grid", "output", "render", "sweep")  # [sweep]: read by `proxygrid.sweep_cases`, not here
 FORCE_KEYS = ("center", "direction", "magnitude", "force_radius", "deform_radius", "kind", "end")
 #: The [[force]] keys every force needs (``direction`` too, but for a radial force; ``end`` for a line force).
 FORCE_REQUIRED = ("center", "magnitude", "force_radius", "deform_radius")
@@ -82,7 +83,7 @@ class Output:
     """Where frames go: a directory (None: not set in the file) and a file format."""
 
     dir: Path | None = None
-    format: Literal["obj", "ply"] = "obj"
+    format: str = DEFAULT_OUTPUT_FORMAT
 
 
 @dataclass(frozen=True)
@@ -98,7 +99,7 @@ class SceneSpec:
     material : Material
     forces : list of Force
     options : dict
-        The Scene keywords the file sets (fps, dt, start_frame, scheme and the [grid] keys); the
+        The Scene keywords the file sets (fps, dt, start_frame, scheme, rho_inf and the [grid] keys); the
         others keep Scene's defaults.
     frames : (int, int) or None
         The frame range, both ends included, or None if the file sets none.
@@ -152,20 +153,34 @@ def load_scene(path: str | Path) -> SceneFile:
     return SceneFile(spec.path, build_scene(spec), spec.frames, spec.output, spec)
 
 
-def build_scene(spec: SceneSpec) -> Any:
-    """The Scene of a checked scene file; its errors are prefixed with the file's name."""
+def build_scene(spec: SceneSpec, mesh: Any = None) -> Any:
+    """The Scene of a checked scene file (on ``mesh``, its mesh already loaded, if given); its errors
+    are prefixed with the file's name."""
     from .scene import Scene
 
     try:
-        scene = Scene(spec.mesh, material=spec.material, forces=spec.forces, **spec.options)
+        scene = Scene(spec.mesh if mesh is None else mesh, material=spec.material, forces=spec.forces, **spec.options)
     except ProxygridError as err:
         message = re.sub(rf"^({'|'.join(GRID_KEYS)})(?=[=:])", r"grid.\1", _one_line(err))
-        raise SceneError(f"{_label(spec.path)}: {message}") from None
+        kind = ProxygridMemoryError if isinstance(err, MemoryError) else SceneError
+        raise kind(f"{_label(spec.path)}: {message}") from None
     return scene
 
 
 def read_scene_file(path: str | Path) -> SceneSpec:
     """Read and check a TOML scene file without loading its mesh (see `load_scene`)."""
+    path = Path(path)
+    return spec_from_doc(path, read_scene_doc(path))
+
+
+def spec_from_doc(path: str | Path, doc: dict[str, Any]) -> SceneSpec:
+    """Check a parsed scene document as the file ``path`` (relative paths are read from its folder)."""
+    path = Path(path)
+    return _Reader(_label(path), path).read(doc)
+
+
+def read_scene_doc(path: str | Path) -> dict[str, Any]:
+    """A scene file's TOML document, parsed but not checked."""
     path = Path(path)
     label = _label(path)
     try:
@@ -185,7 +200,7 @@ def read_scene_file(path: str | Path) -> SceneSpec:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise SceneError(f"{label}: {_toml_error(err, text)}") from None
-    return _Reader(label, path).read(doc)
+    return doc
 
 
 def _label(path: Path) -> str:
@@ -248,10 +263,10 @@ class _Reader:
             elsewhere = {k: t for t, keys in _TABLES.items() if t != table for k in keys}
             elsewhere.update({k: "" for k in TOP_KEYS if table})
             hint = difflib.get_close_matches(key, valid, n=1, cutoff=0.6)
-            if hint:
-                problem = f"unknown key; did you mean {hint[0]!r}?"
-            elif key in elsewhere:
+            if key in elsewhere:  # an exact key of another table is the better hint ('creep' is not 'sweep')
                 problem = f"unknown key here; it belongs {_home(elsewhere[key])}"
+            elif hint:
+                problem = f"unknown key; did you mean {hint[0]!r}?"
             elif hint := difflib.get_close_matches(key, list(elsewhere), n=1, cutoff=0.6):
                 problem = f"unknown key; did you mean {hint[0]!r} {_home(elsewhere[hint[0]])}?"
             else:
@@ -343,8 +358,12 @@ class _Reader:
                 options[key] = self.number(key, doc[key])
         if "start_frame" in doc:
             options["start_frame"] = self.integer("start_frame", doc["start_frame"])
+        if "max_substeps" in doc:
+            options["max_substeps"] = self.integer("max_substeps", doc["max_substeps"])
         if "scheme" in doc:
             options["scheme"] = self.string("scheme", doc["scheme"])
+        if "rho_inf" in doc:  # its range, and that only generalized-alpha takes one: Scene says
+            options["rho_inf"] = self.number("rho_inf", doc["rho_inf"])
 
         grid = self.table(doc, "grid")
         self.check_keys("grid", grid, GRID_KEYS)
@@ -446,7 +465,7 @@ class _Reader:
             if not name.strip():
                 raise self.fail("output.dir", "is empty")
             out_dir = self.folder / Path(name).expanduser()
-        fmt = self.string("output.format", table.get("format", "obj")).lower()
+        fmt = self.string("output.format", table.get("format", DEFAULT_OUTPUT_FORMAT)).lower()
         if fmt not in FORMATS:
             raise self.fail("output.format", f"expected one of {', '.join(FORMATS)}, got {table['format']!r}")
         return Output(out_dir, fmt)  # type: ignore[arg-type]

@@ -20,7 +20,8 @@ from scipy.spatial import cKDTree
 
 from .registry import FORCE_KINDS, REGIONS
 from .shapes import Shape, inside_any, overlap, sample_spheres
-from .topology import face_adjacency
+from ._tolerances import FOLD_PARTS_MAX
+from .topology import face_adjacency, face_normals
 
 
 @dataclass(eq=False)
@@ -47,9 +48,11 @@ class PreparedMesh:
     @classmethod
     def build(cls, vertices: np.ndarray, faces: np.ndarray, tree: cKDTree | None = None) -> PreparedMesh:
         w, m = len(vertices), len(faces)
-        rows = faces.ravel()
-        cols = np.repeat(np.arange(m), 3)
-        incidence = sp.csr_matrix((np.ones(rows.size, dtype=np.int8), (rows, cols)), shape=(w, m))
+        # the face-to-vertex incidence is CSR as it stands (three entries a row); its transpose is
+        # made by a bucket pass, no sort
+        face_vertex = sp.csr_matrix(
+            (np.ones(3 * m, dtype=np.int8), faces.ravel(), np.arange(0, 3 * m + 1, 3)), shape=(m, w))
+        incidence = face_vertex.T.tocsr()
         return cls(vertices, faces, tree if tree is not None else cKDTree(vertices), incidence)
 
 
@@ -232,3 +235,26 @@ def select(prep: PreparedMesh, states: Sequence[Any], region: str) -> Selection:
     gather = [shape_of(s, REGIONS[region].ball_scale) for s in states]
     # the patch is gathered from the region's shapes (the box region's circumballs are wider)
     return Selection(shapes, select_pieces(prep, vertices_in_shapes(prep, gather)))
+
+
+def split_at_folds(prep: PreparedMesh, piece: Piece, anchor: np.ndarray) -> list[Piece]:
+    """A piece whose patch folds under every map, split where its faces turn over: the faces facing
+    the way of the face nearest ``anchor`` and those facing away, each side's connected parts a
+    piece (larger first, as `select_pieces` claims them). Empty when the piece does not split in
+    two to FOLD_PARTS_MAX parts (its fold is not a turn-over)."""
+    points = prep.vertices[piece.vertices]
+    normals = face_normals(points, piece.faces)
+    centroids = points[piece.faces].mean(axis=1)
+    ref = normals[int(np.argmin(np.linalg.norm(centroids - anchor, axis=1)))]
+    side = normals @ ref >= 0
+    m = len(piece.faces)
+    nbr = face_adjacency(piece.faces).nbr
+    own, k = np.nonzero(nbr >= 0)
+    other = nbr[own, k]
+    same = side[own] == side[other]
+    graph = sp.coo_matrix((np.ones(int(same.sum())), (own[same], other[same])), shape=(m, m))
+    count, labels = connected_components(graph, directed=False)
+    if not 2 <= count <= FOLD_PARTS_MAX:
+        return []
+    parts = [piece.vertices[piece.faces[labels == c]] for c in range(count)]
+    return _claim(prep, parts, np.bincount(labels, minlength=count), piece.vertices[piece.inside])

@@ -7,10 +7,11 @@ from typing import Any, Literal
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from . import _validate as check
+from . import footprint
 from ._errors import SolverError
+from .banded import factorize as banded_factorize
 from .coefficients import Coefficients
 from .metric import Metric, check_metric
 from .operators import Operator, assemble, slope_load
@@ -37,9 +38,12 @@ _mass_and_damping_shift = mass_and_damping_shift
 
 
 def _factorize(a: sp.csr_matrix):
-    """A sparse LU of the system matrix (SPD, or nonsymmetric with a curved edge; partial pivoting),
-    with an ordering suited to its symmetric pattern."""
-    return spla.splu(a.tocsc(), permc_spec="MMD_AT_PLUS_A")
+    """The system matrix factorized (SPD, or nonsymmetric with a curved edge): as a band after RCM
+    (banded Cholesky, or LU with partial pivoting), or SuperLU where the band is wide
+    (`solver.banded`, issue 16: the faster, measured); refused first if it would not fit in memory
+    (the banded LU's bound, the largest of the three)."""
+    footprint.check_factorization(a, "banded-lu")
+    return banded_factorize(a)
 
 
 class Stepper:
@@ -402,9 +406,39 @@ class Stepper:
             self._f_last = load
         return self.displacement
 
+    def static_refined(self, load: Any = None, tol: float = 1e-9, max_iter: int = 8) -> np.ndarray | None:
+        """The static solution ``K q = f + g`` reached from the current q by iterative refinement with
+        this stepper's own factorization of ``S = K + s I`` (no second factorization), or None.
+
+        Each round ``x += S^-1 (f + g - K x)`` contracts the error by about s / (lambda_min + s):
+        fast on a stiff grid, slow where mass and damping dominate. The result is returned once the
+        remaining error, estimated from two successive corrections, is below ``tol`` times |x|;
+        None when that does not happen within ``max_iter`` rounds (or on the dense backend), and
+        the caller solves the static problem itself. ``solves`` counts the rounds.
+        """
+        if self.backend != "sparse":
+            return None
+        f = self._load_vector(load) + self._g
+        factor = self._factor()
+        x = self._q.copy()
+        last = np.inf
+        for _ in range(int(max_iter)):
+            dx = factor.solve(f - self.operator.K @ x)
+            self.solves += 1
+            x = x + dx
+            step = float(np.abs(dx).max())
+            scale = float(np.abs(x).max())
+            rate = step / last if 0 < last < np.inf else 1.0  # from the second round on
+            last = step
+            if step == 0.0 or (rate < 0.5 and step * rate / (1.0 - rate) <= tol * scale):
+                return self._to_grid(x)
+        return None
+
     def _dense_solve(self, rhs: np.ndarray) -> np.ndarray:
         """The thesis's way: assemble the system afresh and solve it densely."""
         op = assemble(self.shape, self.h, self.coefficients, self.mask, edge=self.edge, metric=self.metric)
+        n = op.K.shape[0]
+        footprint.check_fits(8 * n * n, f"the dense backend's system of {n} unknowns")
         a = op.K.toarray()
         a[np.diag_indices_from(a)] += mass_and_damping_shift(self.coefficients, self.dt, self.scheme, self.rho_inf)
         return np.linalg.solve(a, rhs)
