@@ -30,14 +30,12 @@ def _checked_forces(forces: Any) -> list[Force]:
 
 
 def _moved_copy(m: Any, result: Any) -> np.ndarray:
-    """The loaded vertices plus the displacement, written only where the grids moved something (no
-    whole-mesh temporaries besides the copy returned)."""
+    """The loaded vertices plus the displacement, written only where the grids (or the pieces that
+    follow them) moved something (no whole-mesh temporaries besides the copy returned)."""
     out = m.vertices.copy()
     if not result.grids:
         return out
-    moved = np.zeros(len(m.welded_vertices), dtype=bool)
-    for g in result.grids:
-        moved[g.moved] = True
+    moved = result.moved(len(m.welded_vertices))
     rows = np.flatnonzero(moved if len(moved) == len(out) else moved[m.weld_index])
     out[rows] += result.displacement[m.weld_index[rows]]
     return out

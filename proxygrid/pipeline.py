@@ -267,12 +267,22 @@ class StaticResult:
     grid_displacement : list of (M, N, 3) float
         Each grid's node displacement (zero for a grid with no load and no slope).
     solves : int
+    followers : list of (k,) int
+        Welded indices of the vertices of pieces made to follow the grids (`proxygrid.follow`).
     """
 
     displacement: np.ndarray
     grids: list[ProxyGrid] = field(default_factory=list)
     grid_displacement: list[np.ndarray] = field(default_factory=list)
     solves: int = 0
+    followers: list[np.ndarray] = field(default_factory=list)
+
+    def moved(self, n: int) -> np.ndarray:
+        """(n,) bool: the welded vertices the grids or the followers moved."""
+        out = np.zeros(n, dtype=bool)
+        for ids in [g.moved for g in self.grids] + self.followers:
+            out[ids] = True
+        return out
 
 
 def static_path(
@@ -314,4 +324,5 @@ def static_path(
             note(report.warnings, peak(subject(group_labels), prep.vertices, proxy, q, radius))
         if region.follow is not None:
             region.follow.apply(result.displacement)
+            result.followers.append(region.follow.ids)
     return result
