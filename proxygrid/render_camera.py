@@ -23,8 +23,8 @@ from .registry import FORCE_KINDS
 from .render_options import UP_AXES, VIEWS
 
 __all__ = ["AUTO_ELEVATION", "AUTO_TURN", "FRAME_MARGIN", "FRAME_WIDTH", "UP_Z_RATIO", "auto_view",
-           "camera_position", "force_offset", "force_targets", "frame", "model_up", "occluded", "push_directions",
-           "up_rotation", "view_candidates"]
+           "camera_position", "first_on", "force_offset", "force_targets", "frame", "model_up", "occluded",
+           "push_directions", "up_rotation", "view_candidates"]
 
 #: The auto camera: turned this far (degrees) around the up axis from the side the forces push on (a
 #: three-quarter view), and raised between these elevations (degrees above the horizon).
@@ -300,7 +300,7 @@ def force_offset(forces: Sequence[Any], vertices: np.ndarray) -> np.ndarray | No
     is first on), in diagonals of the box; None with no force."""
     if not len(forces):
         return None
-    centers = [np.asarray(f.at(_first_on(f)).center, dtype=float) for f in forces]
+    centers = [np.asarray(f.at(first_on(f)).center, dtype=float) for f in forces]
     lo, hi = vertices.min(axis=0), vertices.max(axis=0)
     return (np.mean(centers, axis=0) - (lo + hi) / 2) / max(float(np.linalg.norm(hi - lo)), FRAME_SCALE_FLOOR)
 
@@ -310,14 +310,15 @@ def force_targets(forces: Sequence[Any]) -> np.ndarray:
     (and a segment force's other end)."""
     points = []
     for f in forces:
-        st = f.at(_first_on(f))
+        st = f.at(first_on(f))
         points.append(np.asarray(st.center, dtype=float))
         if st.end is not None:
             points.append(np.asarray(st.end, dtype=float))
     return np.array(points).reshape(-1, 3)
 
 
-def _first_on(force: Any) -> float:
+def first_on(force: Any) -> float:
+    """The first key frame at which ``force`` is on (else its first key frame)."""
     on = [k for k in force.key_frames if force.at(k).on]
     return on[0] if on else force.key_frames[0]
 
@@ -330,7 +331,7 @@ def push_directions(forces: Sequence[Any], surface: Any) -> list[np.ndarray]:
     """
     directions = []
     for f in forces:
-        st = f.at(_first_on(f))
+        st = f.at(first_on(f))
         if FORCE_KINDS[st.kind].along_normal:
             directions.append(-surface.mean_normal(st.center, st.force_radius))
         else:

@@ -28,7 +28,7 @@ from .render_camera import FRAME_WIDTH
 from .render_options import RenderOptions
 from .render_overlays import Overlays, Surface
 
-__all__ = ["LIGHTS", "MATERIAL", "PLAIN_COLOR", "MeshView", "Stage", "frame_width", "warm_up"]
+__all__ = ["LIGHTS", "MATERIAL", "PLAIN_COLOR", "MeshView", "Stage", "frame_width", "headless", "warm_up"]
 
 #: The environment variable VTK reads, when it makes a render window, to pick its kind.
 WINDOW_VARIABLE = "VTK_DEFAULT_OPENGL_WINDOW"

@@ -179,7 +179,7 @@ class Viewer:
         import pyvista as pv
 
         from .render import check_options
-        from .render_camera import camera_position, force_offset, model_up, push_directions
+        from .render_camera import camera_position, first_on, force_offset, model_up, push_directions
         from .render_options import RenderOptions
         from .render_overlays import overlay_reach
         from .render_pictures import text_color
@@ -189,7 +189,7 @@ class Viewer:
         self.view = MeshView(self.mesh)
         rest = self.view.surface.rest
         self._build_scene()
-        states = [f.at(self._first_on(f)) for f in self.forces]
+        states = [f.at(first_on(f)) for f in self.forces]
         points = np.concatenate([rest, *(p for s in states for p in overlay_reach(s, options.overlays,
                                                                                  self.view.surface))])
         camera = camera_position(points, options.camera, options.size,
@@ -243,10 +243,6 @@ class Viewer:
 
     # ------------------------------------------------------------------------------------------
     # frames
-
-    def _first_on(self, force: Any) -> float:
-        on = [k for k in force.key_frames if force.at(k).on]
-        return on[0] if on else force.key_frames[0]
 
     def _build_scene(self) -> None:
         from .scene import Scene
