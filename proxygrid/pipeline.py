@@ -3,7 +3,7 @@
     select (`proxygrid.select`) -> cut (`proxygrid.cut`) -> flatten (`proxygrid.flatten`)
     -> grid (`proxygrid.grid`) -> solve (`proxygrid.solve`) -> transfer (`proxygrid.writeback`)
 
-Each stage takes and returns dataclasses. `build_grids` runs the first four for a group of forces
+Each stage takes and returns dataclasses. `build_region` runs the first four for a group of forces
 whose regions overlap; `static_path` runs all six for the static solution, the one path that
 `proxygrid.deform` and `proxygrid.Scene.static` share. A scene adds only what time needs
 (`proxygrid.scene`).
@@ -146,18 +146,6 @@ def _by_area(prep: PreparedMesh, pieces: Sequence[Piece]) -> list[Piece]:
     return [pieces[k] for k in sorted(range(len(pieces)), key=lambda k: -area[k])]
 
 
-def build_grids(
-    prep: PreparedMesh,
-    states: Sequence[Any],
-    options: GridOptions,
-    report: DeformReport,
-    timings: dict[str, float] | None = None,
-    labels: Sequence[int | None] | None = None,
-) -> list[ProxyGrid]:
-    """The grids of `build_region` (its followers aside)."""
-    return build_region(prep, states, options, report, timings, labels).grids
-
-
 def _moved(grids: Sequence[ProxyGrid]) -> np.ndarray:
     return np.concatenate([g.moved for g in grids]) if grids else np.zeros(0, dtype=np.int64)
 
@@ -294,7 +282,7 @@ def static_path(
     report: DeformReport,
 ) -> StaticResult:
     """All six stages for the static solution (t -> infinity) under the forces that are on:
-    select, cut, flatten and grid per group (`build_grids`), then solve and transfer per grid.
+    select, cut, flatten and grid per group (`build_region`), then solve and transfer per grid.
     ``states`` are the user's forces in order (their indices name them in warnings). Seconds by
     stage are added to ``report.timings``; what the user must be told, to ``report.warnings``."""
     result = StaticResult(np.zeros(prep.vertices.shape))  # calloc: only the pages written become resident

@@ -4,7 +4,7 @@ A frame interval 1/fps is n = ceil((1/fps) / dt) substeps of exactly (1/fps) / n
 coefficients are read at the frame being computed and held over its substeps. Frame ``start_frame``
 shows the rest mesh; frame k shows the state after k - start_frame frame intervals.
 
-The grids come from the pipeline (`proxygrid.pipeline.build_grids`, the same stages as `deform`);
+The grids come from the pipeline (`proxygrid.pipeline.build_region`, the same stages as `deform`);
 a scene owns only what time adds: a stepper per grid that holds its state, the wake of a moving force
 (`proxygrid.wake`: the region keeps every earlier sphere that still holds a moving or displaced
 vertex, and the state is carried onto new grids through the mesh), the skipping, and plasticity.
