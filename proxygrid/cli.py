@@ -9,6 +9,7 @@
     proxygrid demo [--out DIR]
     proxygrid sweep SCENE.toml --set KEY=VALUES ... [--workers N | --scheduler tcp://HOST:PORT] [run's options]
     proxygrid render DIR [--workers N | --scheduler tcp://HOST:PORT] [render options]
+    proxygrid view MESH [SCENE.toml] [--save FILE.toml]
 
 Frames go to ``DIR/<mesh name>.0001.obj`` (the frame number zero-padded to 4 digits), a static
 deformation to ``DIR/<mesh name>.static.obj``; each file is written atomically. Exit status: 0 on
@@ -30,7 +31,10 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ._errors import ProxygridError
+from .budget import MANY_SUBSTEPS
 from .cli_commands import DEMO_OUT, cmd_demo, cmd_deform, cmd_run
+from .cli_render import glue_axis_values
+from .cli_view import UP_HELP, add_view
 from .cli_sweep import add_render, add_sweep
 from .cli_options import (
     EXIT_BAD_INPUT,
@@ -65,7 +69,7 @@ from .registry import (
     kinds_with,
     projection_names,
 )
-from .render_options import SPHERE_STYLES
+from .render_options import COLORINGS, FRAMINGS, SPHERE_STYLES, UP_CHOICES
 from .scenefile import FORMATS
 
 __all__ = ["CommandError", "build_parser", "main"]
@@ -128,6 +132,17 @@ def _render_options(parser: argparse.ArgumentParser, *, demo: bool = False) -> N
                        help="draw the mesh only")
     group.add_argument("--sphere-style", choices=SPHERE_STYLES,
                        help=f"how the force and deformation spheres are drawn (default {SPHERE_STYLES[0]})")
+    _picture_options(group)
+
+
+def _picture_options(group: argparse._ArgumentGroup) -> None:
+    """The model's up axis, the framing and the coloring (issue 18)."""
+    group.add_argument("--up", choices=UP_CHOICES, metavar="AXIS", help=UP_HELP)
+    group.add_argument("--view", choices=FRAMINGS,
+                       help="fit: the whole model (default); region: a close-up of the deformation regions")
+    group.add_argument("--color", choices=COLORINGS,
+                       help="displacement: colored by displacement with a scalar bar (default); none: one "
+                            "plain color, the shape shown by its shading")
 
 
 def _force_options(deform: argparse.ArgumentParser) -> None:
@@ -176,6 +191,14 @@ def _scene_options(deform: argparse.ArgumentParser) -> None:
     scene.add_argument("--u-axis", type=vector, metavar="X,Y,Z", help="3D direction the grid's u follows")
 
 
+def _limit_options(parser: argparse.ArgumentParser) -> None:
+    """Limits on what a run may take (proxygrid.budget)."""
+    group = parser.add_argument_group("limits")
+    group.add_argument("--max-substeps", type=integer, metavar="N",
+                       help="refuse a dt that needs more than N substeps a frame (a scene file's max_substeps; "
+                            f"above {MANY_SUBSTEPS} a frame a run warns before it starts)")
+
+
 def _add_run(commands: argparse._SubParsersAction) -> None:
     run = commands.add_parser(
         "run", help="run a TOML scene file and write its frames", formatter_class=_FORMATTER,
@@ -183,6 +206,7 @@ def _add_run(commands: argparse._SubParsersAction) -> None:
                     "DIR/<mesh name>.0001.obj, ...", allow_abbrev=False)
     run.add_argument("scene", type=Path, metavar="SCENE.toml", help="the scene file")
     _run_options(run)
+    _limit_options(run)
     run.set_defaults(handler=cmd_run)
 
 
@@ -210,6 +234,7 @@ def _add_deform(commands: argparse._SubParsersAction) -> None:
     _scene_options(deform)
     _output_options(deform, out_help="output folder, created if missing (required)")
     _render_options(deform)
+    _limit_options(deform)
     deform.set_defaults(handler=cmd_deform)
 
 
@@ -242,6 +267,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_demo(commands)
     add_sweep(commands, _run_options, _FORMATTER)
     add_render(commands, _render_options, _FORMATTER)
+    add_view(commands)
     return parser
 
 
@@ -255,7 +281,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     try:
         try:
-            args = parser.parse_args(glue_negative_values(sys.argv[1:] if argv is None else argv))
+            args = parser.parse_args(glue_negative_values(glue_axis_values(sys.argv[1:] if argv is None else argv)))
         except SystemExit as exit_:  # --help
             return int(exit_.code or 0)
         if args.version:
@@ -264,7 +290,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"{PROG} {version('proxygrid')}")
             return EXIT_OK
         if args.command is None:
-            raise CommandError("COMMAND: required: run, deform, demo, sweep or render (see proxygrid --help)")
+            raise CommandError("COMMAND: required: run, deform, demo, sweep, render or view (see proxygrid --help)")
         return args.handler(args)
     except (CommandError, ProxygridError) as err:
         return _error(" ".join(str(err).split()))
@@ -274,6 +300,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if type(err).__module__.split(".")[0] not in ("solver", "transfer"):
             raise
         return _error(" ".join(str(err).split()))
+    except MemoryError as err:
+        # what no estimate caught (the estimates refuse with a ProxygridMemoryError above)
+        return _error(f"out of memory: {' '.join(str(err).split()) or 'MemoryError'}")
     except OSError as err:
         return _error(f"{err.filename or 'output'}: {err.strerror or err}")
     except KeyboardInterrupt:

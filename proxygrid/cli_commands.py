@@ -21,7 +21,7 @@ DEMO_SCENE = Path(__file__).resolve().parents[1] / "data" / "demo.toml"
 DEMO_OUT = Path("proxygrid-demo")
 #: The Scene keywords ``deform`` takes from its flags of the same names.
 SCENE_OPTIONS = ("fps", "dt", "start_frame", "scheme", "rho_inf", "resolution", "spacing", "projection", "region",
-                 "u_axis")
+                 "u_axis", "max_substeps")
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -32,6 +32,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     frames = args.frames or spec.frames
     if frames is None:
         raise CommandError(f"--frames: {args.scene} sets no frames = [first, last]; pass --frames A:B")
+    if getattr(args, "max_substeps", None) is not None:
+        spec.options["max_substeps"] = args.max_substeps
     out = args.out if args.out is not None else spec.output.dir
     if out is None:
         raise CommandError(f"--out: required ({args.scene} has no [output] dir)")
@@ -119,7 +121,7 @@ def cmd_deform(args: argparse.Namespace) -> int:
 def _render_values(args: argparse.Namespace, from_file: dict[str, Any]) -> dict[str, Any]:
     """The RenderOptions keywords a command asks for: the scene file's [render], then the flags."""
     flags = {"size": args.size, "background": args.background, "camera": args.camera, "overlays": args.overlays,
-             "sphere_style": args.sphere_style}
+             "sphere_style": args.sphere_style, "up": args.up, "view": args.view, "color": args.color}
     return {**from_file, **{k: v for k, v in flags.items() if v is not None}}
 
 

@@ -19,6 +19,24 @@ from .cli_report import progress, record
 GRID_KEYS = ("grids", "grid_displacement")
 
 
+def glue_axis_values(argv: list[str] | tuple[str, ...]) -> list[str]:
+    """'--up -z' -> '--up=-z' (argparse would read '-z' as an option)."""
+    out: list[str] = []
+    args = list(argv)
+    i = 0
+    while i < len(args):
+        if args[i] == "--":
+            out.extend(args[i:])
+            break
+        if args[i] == "--up" and i + 1 < len(args) and args[i + 1] in ("-x", "-y", "-z"):
+            out.append(f"--up={args[i + 1]}")
+            i += 2
+            continue
+        out.append(args[i])
+        i += 1
+    return out
+
+
 def check_movie_tools(movie: Path) -> None:
     """A clear one-line error before any work when the movie extra is missing."""
     import importlib.util
@@ -38,13 +56,18 @@ def check_movie_tools(movie: Path) -> None:
 
 
 def checked_options(options: Any) -> Any:
-    """The RenderOptions checked by the renderer (colors need pyvista); a bad one names its flag."""
+    """The RenderOptions checked by the renderer (colors need pyvista), a bad one naming its flag;
+    then the renderer is set up (`proxygrid.render_stage.warm_up`)."""
     from . import render  # loads pyvista and vtk: only when rendering
 
     try:
-        return render.check_options(options)
+        checked = render.check_options(options)
     except ProxygridError as err:
         raise CommandError(f"--{one_flag(str(err))}") from None
+    # the render window, its OpenGL context and the shaders, made now with the libraries just
+    # loaded: the first image then costs about what a later one does
+    render.warm_up()
+    return checked
 
 
 class HeldFrames:

@@ -7,6 +7,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from . import budget
 from ._errors import ProxygridError
 from ._warn import emit
 from .mesh import load_mesh
@@ -26,6 +27,18 @@ def _checked_forces(forces: Any) -> list[Force]:
         if not isinstance(f, Force):
             raise ProxygridError(f"forces[{i}]: expected a proxygrid.Force, got {type(f).__name__}")
     return list(forces)
+
+
+def _moved_copy(m: Any, result: Any) -> np.ndarray:
+    """The loaded vertices plus the displacement, written only where the grids (or the pieces that
+    follow them) moved something (no whole-mesh temporaries besides the copy returned)."""
+    out = m.vertices.copy()
+    if not result.grids:
+        return out
+    moved = result.moved(len(m.welded_vertices))
+    rows = np.flatnonzero(moved if len(moved) == len(out) else moved[m.weld_index])
+    out[rows] += result.displacement[m.weld_index[rows]]
+    return out
 
 
 def deform(
@@ -81,9 +94,10 @@ def deform(
         piece) that was made to follow the solved surface it sits on or, with none near, left
         unmoved, a force radius beyond the deformation radius, a peak displacement beyond it.
     """
-    m = load_mesh(mesh)
     options = GridOptions.checked(resolution, spacing, projection, region, u_axis)
     forces = _checked_forces(forces)
+    budget.check_options(options, forces)  # before the mesh is read
+    m = load_mesh(mesh)
     material = Material() if material is None else material
     if not isinstance(material, Material):
         raise ProxygridError(f"material: expected a proxygrid.Material, got {type(material).__name__}")
@@ -91,9 +105,11 @@ def deform(
     mat = material.at(frame)
     report = DeformReport() if report is None else report
     before = len(report.warnings)
-    result = static_path(prepared(m), [f.at(frame) for f in forces], mat.coefficients, mat.slopes, options, report)
-    t = time.perf_counter()
-    out = m.vertices + m.unweld(result.displacement)
+    with budget.memory_errors("deform"):
+        result = static_path(prepared(m), [f.at(frame) for f in forces], mat.coefficients, mat.slopes, options,
+                             report)
+        t = time.perf_counter()
+        out = _moved_copy(m, result)
     report.add_time("transfer", time.perf_counter() - t)
     emit(report.warnings[before:])
     return out

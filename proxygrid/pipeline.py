@@ -3,7 +3,7 @@
     select (`proxygrid.select`) -> cut (`proxygrid.cut`) -> flatten (`proxygrid.flatten`)
     -> grid (`proxygrid.grid`) -> solve (`proxygrid.solve`) -> transfer (`proxygrid.writeback`)
 
-Each stage takes and returns dataclasses. `build_grids` runs the first four for a group of forces
+Each stage takes and returns dataclasses. `build_region` runs the first four for a group of forces
 whose regions overlap; `static_path` runs all six for the static solution, the one path that
 `proxygrid.deform` and `proxygrid.Scene.static` share. A scene adds only what time needs
 (`proxygrid.scene`).
@@ -21,7 +21,7 @@ import numpy as np
 from solver import Coefficients
 
 from . import writeback
-from ._errors import ProxygridError, SceneError
+from ._errors import ProxygridError, ProxygridMemoryError, SceneError
 from ._tolerances import MIN_ACTIVE_NODES
 from ._warn import followed, left_still, missed, note, peak, radii, subject
 from .flatten.piece import anchor_of, flatten_piece
@@ -148,18 +148,6 @@ def _by_area(prep: PreparedMesh, pieces: Sequence[Piece]) -> list[Piece]:
     return [pieces[k] for k in sorted(range(len(pieces)), key=lambda k: -area[k])]
 
 
-def build_grids(
-    prep: PreparedMesh,
-    states: Sequence[Any],
-    options: GridOptions,
-    report: DeformReport,
-    timings: dict[str, float] | None = None,
-    labels: Sequence[int | None] | None = None,
-) -> list[ProxyGrid]:
-    """The grids of `build_region` (its followers aside)."""
-    return build_region(prep, states, options, report, timings, labels).grids
-
-
 def _moved(grids: Sequence[ProxyGrid]) -> np.ndarray:
     return np.concatenate([g.moved for g in grids]) if grids else np.zeros(0, dtype=np.int64)
 
@@ -190,6 +178,8 @@ def _solve_alone(prep: PreparedMesh, piece: Piece, selection: Any, states: Seque
         proxy = build_grid(cut, flat, states, region=options.region, resolution=options.resolution,
                            spacing=options.spacing)
         _add(timings, "grid", t)
+    except ProxygridMemoryError:
+        raise  # the run, not the piece, cannot go on (proxygrid.budget)
     except ProxygridError as err:
         _add(timings, "projection", t)
         parts = split_at_folds(prep, piece, anchor_of(states, selection.shapes)) if may_split else []
@@ -231,11 +221,12 @@ def _followers(report: DeformReport, prep: PreparedMesh, aside: Sequence[_Aside]
     """The pieces not solved alone: each follows the solved surface it sits on (`proxygrid.follow`),
     or, with none near, stays still; either way it is said in ``report``."""
     surface, moved = Surface.of(grids), _moved(grids)
+    every = np.unique(np.concatenate([followers(a.piece, moved) for a in aside] + [np.zeros(0, dtype=np.int64)]))
     parts = []
     for a in aside:
         if grids and followers(a.piece, moved).size == 0:
             continue  # every vertex of it inside is a vertex of a solved piece, and moves with it
-        att = attach(prep.vertices, a.piece, surface, moved, shapes, radius)
+        att = attach(prep.vertices, a.piece, surface, moved, shapes, radius, every)
         if att.follow is None:
             near = "" if not grids else f" (no solved piece within {sits_on(prep.vertices, a.piece, radius):.3g})"
             _left_still(report, prep, a.piece, who, a.what, f"{a.why}: left unmoved{near}")
@@ -268,12 +259,22 @@ class StaticResult:
     grid_displacement : list of (M, N, 3) float
         Each grid's node displacement (zero for a grid with no load and no slope).
     solves : int
+    followers : list of (k,) int
+        Welded indices of the vertices of pieces made to follow the grids (`proxygrid.follow`).
     """
 
     displacement: np.ndarray
     grids: list[ProxyGrid] = field(default_factory=list)
     grid_displacement: list[np.ndarray] = field(default_factory=list)
     solves: int = 0
+    followers: list[np.ndarray] = field(default_factory=list)
+
+    def moved(self, n: int) -> np.ndarray:
+        """(n,) bool: the welded vertices the grids or the followers moved."""
+        out = np.zeros(n, dtype=bool)
+        for ids in [g.moved for g in self.grids] + self.followers:
+            out[ids] = True
+        return out
 
 
 def static_path(
@@ -285,10 +286,10 @@ def static_path(
     report: DeformReport,
 ) -> StaticResult:
     """All six stages for the static solution (t -> infinity) under the forces that are on:
-    select, cut, flatten and grid per group (`build_grids`), then solve and transfer per grid.
+    select, cut, flatten and grid per group (`build_region`), then solve and transfer per grid.
     ``states`` are the user's forces in order (their indices name them in warnings). Seconds by
     stage are added to ``report.timings``; what the user must be told, to ``report.warnings``."""
-    result = StaticResult(np.zeros_like(prep.vertices))
+    result = StaticResult(np.zeros(prep.vertices.shape))  # calloc: only the pages written become resident
     for i, s in enumerate(states):
         note(report.warnings, radii(i, s))
     labels = [i for i, s in enumerate(states) if s.on]
@@ -315,4 +316,5 @@ def static_path(
             note(report.warnings, peak(subject(group_labels), prep.vertices, proxy, q, radius))
         if region.follow is not None:
             region.follow.apply(result.displacement)
+            result.followers.append(region.follow.ids)
     return result

@@ -14,6 +14,8 @@ color), and no process-wide setting is changed. The pieces, one job each:
   optionally the proxy grids as solved (their active nodes lifted to the surface, plus their
   displacement);
 - `proxygrid.render_pictures`: PNG files (the frame number in a corner) and movies, atomically;
+- `warm_up` makes the render window, its OpenGL context and the shaders ahead of the first
+  sequence; each sequence's plotter is kept for the next one of the process;
 - `proxygrid.render_sequence`: the loop; an unchanged frame (same vertices, same overlays) is not
   rendered again: the previous image is copied, and the summary counts it.
 """
@@ -25,16 +27,16 @@ import time
 from typing import Any, Callable, Iterable, Sequence
 
 from ._errors import ProxygridError
-from .render_camera import camera_position, push_directions
+from .render_camera import camera_position, force_offset, force_targets, model_up, push_directions
 from .render_options import OVERLAYS, SPHERE_STYLES, VIEWS, RenderOptions
 from .render_pictures import FrameLabel, frame_path, image_targets, text_color, write_movie
 from .render_sequence import RenderSummary, render_sequence, shots, survey
-from .render_stage import MeshView, Stage
+from .render_stage import MeshView, Stage, frame_width, warm_up
 from .scene import Frame, Scene
 
 __all__ = [
     "OVERLAYS", "SPHERE_STYLES", "VIEWS", "RenderOptions", "RenderSummary", "check_options", "frame_path",
-    "render_frames", "sequence_look", "write_movie",
+    "render_frames", "sequence_look", "warm_up", "write_movie",
 ]
 
 
@@ -63,13 +65,22 @@ def check_options(options: RenderOptions) -> RenderOptions:
 
 
 def sequence_look(todo: Any, view: MeshView, options: RenderOptions) -> tuple[Any, tuple[float, float]]:
-    """(camera, color range) of a whole sequence: the camera framed on every frame (unless given) and
-    the displacement range of every frame (unless ``clim`` is given)."""
+    """(camera, color range) of a whole sequence: the camera framed on every frame (on the model, or
+    on the regions with ``view="region"``) unless given, and the displacement range of every frame
+    (unless ``clim`` is given)."""
     explicit = not isinstance(options.camera, str)
-    points, top = survey(todo, view.surface, options.overlays, full=not explicit or options.clim is None)
+    points, top = survey(todo, view.surface, options.overlays, full=not explicit or options.clim is None,
+                         region=options.view == "region")
     colors = options.clim if options.clim is not None else (0.0, top if top > 0 else 1.0)
-    directions = push_directions(todo.scene.forces, view.surface) if options.camera == "auto" else ()
-    return camera_position(points, options.camera, options.size, directions=directions), colors
+    auto = options.camera == "auto"
+    directions = push_directions(todo.scene.forces, view.surface) if auto else ()
+    offset = force_offset(todo.scene.forces, view.surface.rest) if auto else None
+    surface = view.surface
+    targets = force_targets(todo.scene.forces) if auto else None
+    camera = camera_position(points, options.camera, options.size, directions=directions, offset=offset,
+                             up=model_up(surface.rest, options.up), width=frame_width(options), targets=targets,
+                             triangles=surface.rest[surface.faces] if auto else None)
+    return camera, colors
 
 
 def render_frames(
@@ -149,5 +160,6 @@ def render_frames(
                                   on_frame=on_frame)
     finally:
         stage.close()
+    summary.camera = camera
     summary.seconds = time.perf_counter() - t_start
     return summary

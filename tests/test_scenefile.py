@@ -175,8 +175,8 @@ def test_syntax_errors_name_the_file_and_line(scene_dir):
     ('[output]\nfromat = "ply"', "output.fromat: unknown key; did you mean 'format'?"),
     (FORCE + 'centre = [0, 0, 0]', "force[1].centre: unknown key; did you mean 'center'?"),
     (FORCE + FORCE + 'radius = 1', "force[2].radius: unknown key; did you mean 'force_radius'?"),
-    ('zzz = 1', "zzz: unknown key; expected one of mesh, frames, fps, dt, start_frame, scheme, rho_inf, material, "
-                "force, grid, output, render, sweep"),
+    ('zzz = 1', "zzz: unknown key; expected one of mesh, frames, fps, dt, start_frame, scheme, rho_inf, "
+                "max_substeps, material, force, grid, output, render, sweep"),
 ])
 def test_unknown_keys_name_the_nearest_valid_key(scene_dir, text, expected):
     assert error_of(scene_file(scene_dir, 'mesh = "sheet.obj"\n' + text + "\n")) == expected
@@ -312,8 +312,8 @@ def test_the_render_table_reads_every_key(scene_dir):
 @pytest.mark.parametrize("text, expected", [
     ("[render]\nsise = [1, 2]", "render.sise: unknown key; did you mean 'size'?"),
     ("[render]\nfocal = [0, 0, 0]", "render.focal: unknown key; did you mean 'focal_point'?"),
-    ("[render]\nview = 'sideways'", "render.view: expected one of auto, iso, front, back, right, left, top, bottom, "
-                                    "got 'sideways'"),
+    ("[render]\nview = 'sideways'", "render.view: expected one of fit, region, auto, iso, front, back, right, left, "
+                                    "top, bottom, got 'sideways'"),
     ("[render]\nview = 'top'\nposition = [0, 0, 1]", "render.position: set either view or position, focal_point "
                                                      "and up, not both"),
     ("[render]\nposition = [0, 0, 1]", "render.focal_point: missing: an explicit camera needs position, "
