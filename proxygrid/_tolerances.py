@@ -145,3 +145,10 @@ grid do not grow with the frames already run (regions that allow segments)."""
 WAKE_MERGE_TOL = 1e-4
 """A merged wake capsule is at most this much wider than the widest region it holds (a curved path
 gets one capsule per stretch whose sagitta stays within it)."""
+
+# --------------------------------------------------------------------------- flatten solve (issue 16)
+ND_MIN = 5000
+"""From this many unknowns the flattening's sparse system is factorized in a nested-dissection order
+(`proxygrid.flatten.ordering`) rather than SuperLU's COLAMD: less fill on a large patch."""
+ND_LEAF = 32
+"""Nested dissection stops at parts of this many unknowns."""

@@ -10,6 +10,8 @@ from scipy.sparse.linalg import splu
 from .._errors import ProxygridError
 from ..registry import PROJECTIONS
 from ..topology import face_adjacency, n_pieces
+from .._tolerances import ND_MIN
+from .ordering import nested_dissection
 from .geometry import PatchGeometry, prepare, scatter, sign_fix, signed_areas
 
 #: The registry's name of this map, for its messages.
@@ -102,15 +104,7 @@ def lscm_uv(patch: PatchGeometry, pins: tuple[int, int]) -> np.ndarray:
     lhs = (a_herm @ a_free).tocsc()
     rhs = -(a_herm @ (a_pin @ z_pin))
     try:
-        # COLAMD: on curved regions of a finely subdivided mesh, SuperLU's MMD ordering of A + A^T
-        # took 1.3 s where COLAMD took 0.15 s (16,873 unknowns, the twice-subdivided bunny)
-        lu = splu(
-            lhs,
-            permc_spec="COLAMD",
-            diag_pivot_thresh=0.0,
-            options={"SymmetricMode": True},
-        )
-        z = lu.solve(rhs)
+        z = _solve(lhs, rhs, pts[free])
     except RuntimeError as exc:  # exactly singular: disconnected or degenerate patch
         raise ProxygridError(
             f"faces: the {_NAME} system is singular (is the patch one connected piece?)"
@@ -125,6 +119,21 @@ def lscm_uv(patch: PatchGeometry, pins: tuple[int, int]) -> np.ndarray:
     if not abs(signed) > 0:
         raise ProxygridError(f"faces: the {_NAME} map collapsed to zero area")
     return uv * np.sqrt(patch.area.sum() / abs(signed))
+
+
+def _solve(lhs: sp.csc_matrix, rhs: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """The normal equations solved by SuperLU: on a large patch in a nested-dissection order of
+    the unknowns' points (`proxygrid.flatten.ordering`: less fill), else in COLAMD's. RuntimeError
+    if singular."""
+    options = {"diag_pivot_thresh": 0.0, "options": {"SymmetricMode": True}}
+    if lhs.shape[0] >= ND_MIN:
+        perm = nested_dissection(points, lhs)
+        z = np.empty(lhs.shape[0], dtype=np.complex128)
+        z[perm] = splu(lhs[perm][:, perm].tocsc(), permc_spec="NATURAL", **options).solve(rhs[perm])
+        return z
+    # COLAMD: on curved regions of a finely subdivided mesh, SuperLU's MMD ordering of A + A^T
+    # took 1.3 s where COLAMD took 0.15 s (16,873 unknowns, the twice-subdivided bunny)
+    return splu(lhs, permc_spec="COLAMD", **options).solve(rhs)
 
 
 def _compact_pins(pin, vertices: np.ndarray, patch: PatchGeometry) -> tuple[int, int]:
