@@ -138,6 +138,11 @@ PAD_MARGIN = 0.5
 region (and wake) when it is made; it is reused while the region stays inside it."""
 PAD_KEEP = 4
 """A scene keeps at most this many padded maps (the least recently used dropped)."""
+PAD_SCALE_SPREAD = 1.25
+"""A padded map is reused for a region only where its length scale over the region's faces (the
+square root of 3D area over (u,v) area; 5th to 95th percentile) varies by at most this factor:
+where it varies more (a strongly curved cap, whose wider conformal map shrinks the middle), the
+grid's nodes would be spread unevenly over the dent, so the region is flattened itself."""
 WAKE_SHAPES = 4
 """A moving force's wake keeps its newest WAKE_SHAPES - 1 regions as they are and merges the older ones
 into capsules that hold them (`proxygrid.wake`): one along a straight path, so a frame's region test and

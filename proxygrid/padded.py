@@ -26,7 +26,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from ._errors import ProxygridError
-from ._tolerances import PAD_KEEP, PAD_MARGIN
+from ._tolerances import PAD_KEEP, PAD_MARGIN, PAD_SCALE_SPREAD
 from .cut import Cut, cut_piece
 from .flatten.geometry import mean_normal, patch_geometry, scatter
 from .flatten.piece import FlatPiece, anchor_of, carry_past_cuts, flatten_piece, inside_scale
@@ -70,16 +70,20 @@ class PaddedMaps:
         self._clock += 1
         for entry in sorted(self.maps, key=lambda e: -e.used):
             flat = _restricted(entry, cut, states, self.u_axis)
-            if flat is not None:
+            if isinstance(flat, FlatPiece):
                 entry.used = self._clock
                 self.reused += 1
                 return flat
+            if flat == DISTORTED:  # a map that holds the region but spreads it unevenly: flatten it itself
+                entry.used = self._clock
+                return None
         entry = self._make(cut, states)
         if entry is None:
             return None
         entry.used = self._clock
         self.maps = sorted(self.maps + [entry], key=lambda e: -e.used)[:PAD_KEEP]
-        return _restricted(entry, cut, states, self.u_axis)
+        flat = _restricted(entry, cut, states, self.u_axis)
+        return flat if isinstance(flat, FlatPiece) else None
 
     def _make(self, cut: Cut, states: Sequence[Any]) -> _Padded | None:
         """A padded map about the forces, wide enough for the region's every shape."""
@@ -111,8 +115,13 @@ class PaddedMaps:
         return _Padded(best.vertices, uv, center, float(ball.deform_radius), flat.method)
 
 
-def _restricted(entry: _Padded, cut: Cut, states: Sequence[Any], u_axis: np.ndarray | None) -> FlatPiece | None:
-    """The cut region's FlatPiece from one padded map, or None if the region leaves it."""
+#: Why a padded map gives no FlatPiece for a region: the region leaves it, or its scale varies too much.
+OUTSIDE, DISTORTED = "outside", "distorted"
+
+
+def _restricted(entry: _Padded, cut: Cut, states: Sequence[Any], u_axis: np.ndarray | None) -> FlatPiece | str:
+    """The cut region's FlatPiece from one padded map; OUTSIDE if the region leaves it, DISTORTED
+    if the map's length scale varies over the region by more than PAD_SCALE_SPREAD."""
     ids = cut.piece.vertices
     pos = np.minimum(np.searchsorted(entry.ids, ids), len(entry.ids) - 1)
     found = entry.ids[pos] == ids
@@ -122,7 +131,7 @@ def _restricted(entry: _Padded, cut: Cut, states: Sequence[Any], u_axis: np.ndar
     faces = cut.faces
     q = lift[faces]
     if not np.isfinite(q).all():
-        return None
+        return OUTSIDE
     d1, d2 = q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]
     signed = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
     if signed.sum() < 0:  # as `flatten`: the map keeps the faces' own orientation
@@ -134,7 +143,9 @@ def _restricted(entry: _Padded, cut: Cut, states: Sequence[Any], u_axis: np.ndar
         normal = mean_normal(patch)
         at = place(patch, lift[patch.used], anchor_of(states, cut.shapes), normal, u_axis)
     except ProxygridError:
-        return None
+        return OUTSIDE
+    if _scale_spread(cut.points, faces, lift) > PAD_SCALE_SPREAD:
+        return DISTORTED
     lift = scatter(patch, len(cut.points), at.uv)
     # the part inside keeps its 3D area, whatever the map (a padded map's scale in the region's
     # middle can be far from 1: a conformal map of a wider cap shrinks its middle)
@@ -142,3 +153,18 @@ def _restricted(entry: _Padded, cut: Cut, states: Sequence[Any], u_axis: np.ndar
     n = cut.n_real
     lift = carry_past_cuts(cut.split, lift, n)
     return FlatPiece(lift[:n], lift, faces, cut.points, cut.values(), normal, entry.method)
+
+
+def _scale_spread(points: np.ndarray, faces: np.ndarray, uv: np.ndarray) -> float:
+    """How much a map's length scale varies over faces: the 95th over the 5th percentile of the
+    square root of each face's 3D area over its (u,v) area (faces of no (u,v) area left out)."""
+    p, q = points[faces], uv[faces]
+    area3 = np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    d1, d2 = q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]
+    area2 = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
+    ok = (area2 > 0) & (area3 > 0)
+    if not ok.any():
+        return np.inf
+    scale = np.sqrt(area3[ok] / area2[ok])
+    lo, hi = np.percentile(scale, [5.0, 95.0])
+    return float(hi / lo) if lo > 0 else np.inf
