@@ -78,3 +78,23 @@ def test_on_a_flat_piece_the_restricted_map_is_the_region_s_own(projection):
     used = np.unique(own.lift_faces)
     assert np.abs(got.lift_uv[used] - own.lift_uv[used]).max() < 1e-9
     assert np.allclose(got.normal, own.normal)
+
+
+def test_a_padded_map_that_spreads_the_region_unevenly_is_not_reused(monkeypatch):
+    """On the bunny's curved head a wider patch's conformal map varies its scale over the region far
+    more than PAD_SCALE_SPREAD: each frame flattens its own region, so the motion is exactly that of
+    flattening every region."""
+    mesh = pg.load_mesh("../shared/meshes/stanford-bunny.obj")
+    v = mesh.welded_vertices
+    top = v[np.argmax(v[:, 1])]
+    r = 0.025
+    end = v[np.argmin(np.linalg.norm(v - (top + [r, 0.0, 0.0]), axis=1))]
+    force = pg.Force({1: top.tolist(), 7: end.tolist()}, [0, -1, 0], 40.0, r / 3, r)
+    seen = []
+    spread = padded._scale_spread
+    monkeypatch.setattr(padded, "_scale_spread", lambda *a: seen.append(spread(*a)) or seen[-1])
+    scene, out = _run(mesh, force, 6)
+    assert scene._maps.made >= 1 and scene._maps.reused == 0 and min(seen) > padded.PAD_SCALE_SPREAD
+    _, plain = _run(mesh, force, 6, monkeypatch)
+    for a, b in zip(out, plain, strict=True):
+        np.testing.assert_array_equal(a, b)
