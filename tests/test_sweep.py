@@ -230,7 +230,10 @@ def test_ctrl_c_cancels_the_outstanding_cases_and_keeps_the_finished_ones(tmp_pa
     assert "proxygrid: interrupted;" in err
     table = read_table(out / "sweep.csv")
     statuses = [t["status"] for t in table]
-    assert statuses[0] == "ok" and "cancelled" in statuses and set(statuses) <= {"ok", "cancelled"}
+    # the case that finished first (the cluster may start them in any order) is complete
+    finished = int(first.split("case-")[1][:4])
+    assert [t["status"] for t in table if int(t["case"]) == finished] == ["ok"], (first, statuses)
+    assert "cancelled" in statuses and set(statuses) <= {"ok", "cancelled"}
     for t in table:
         if t["status"] == "ok":  # a finished case is complete: every frame and its run record
             assert frame_files(t["out"]) == [f"sheet.{k:04d}.obj" for k in range(1, 13)]
