@@ -86,8 +86,9 @@ def run_tasks(client: Any, task: Callable[[Any], Any], items: Sequence[Any], on_
     if client is None:
         try:
             for i, item in enumerate(items):
-                on_result(i, task(item))
-                done.add(i)
+                result = task(item)
+                done.add(i)  # before it is said: a Ctrl-C while saying it must not undo a finished case
+                on_result(i, result)
         except KeyboardInterrupt:
             pass
         return [i for i in range(len(items)) if i not in done]
@@ -102,8 +103,8 @@ def run_tasks(client: Any, task: Callable[[Any], Any], items: Sequence[Any], on_
                 result = future.result()
             except Exception as err:  # a worker lost under the task (the task itself reports its errors)
                 result = on_lost(i, err)
+            done.add(i)  # before it is said: a Ctrl-C while saying it must not undo a finished case
             on_result(i, result)
-            done.add(i)
     except KeyboardInterrupt:
         left = [f for i, f in enumerate(futures) if i not in done]
         with contextlib.suppress(Exception):
