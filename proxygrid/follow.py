@@ -85,8 +85,11 @@ class Surface(NamedTuple):
 
 
 def followers(piece: Any, moved: np.ndarray) -> np.ndarray:
-    """The welded vertices of a piece that would follow: those inside, but for any a grid moves."""
+    """The welded vertices of a piece that would follow: those inside, but for any a grid moves
+    (``moved``: their indices, or a mask over every welded vertex)."""
     ids = piece.vertices[piece.inside]
+    if moved.dtype == bool:
+        return ids[~moved[ids]]
     return ids[~np.isin(ids, moved)] if moved.size else ids
 
 
@@ -155,22 +158,31 @@ class Attachment(NamedTuple):
     follow: Follow | None
 
 
-def attach(vertices: np.ndarray, piece: Any, surface: Surface, moved: np.ndarray, shapes: Sequence[Shape],
-           radius: float, exclude: np.ndarray | None = None) -> Attachment:
-    """The follower map of one piece onto the solved surface, if it sits on it; ``exclude``: every
-    following vertex of the region (their triangles are not followed), default the piece's own."""
-    ids = followers(piece, moved)
-    if ids.size == 0 or surface.faces.size == 0:
-        return Attachment(np.inf, -1, None)
-    near, surface = nearest(vertices, ids, surface, None if exclude is None else np.union1d(exclude, ids))
-    dist = np.sqrt(near.d2)
-    gap = float(dist.min())
-    onto = int(np.bincount(surface.owner[near.face]).argmax())
-    if gap > sits_on(vertices, piece, radius):
-        return Attachment(gap, onto, None)
-    corners = surface.faces[near.face]  # (n, 3) welded
-    weights = near.bary * fade(vertices[ids], shapes)[:, None]
-    src, cols = np.unique(corners.ravel(), return_inverse=True)
-    rows = np.repeat(np.arange(ids.size), 3)
-    w = sp.csr_matrix((weights.ravel(), (rows, cols.ravel())), shape=(ids.size, src.size))
-    return Attachment(gap, onto, Follow(ids, src, w))
+def attach_all(vertices: np.ndarray, pieces: Sequence[Any], surface: Surface, moved: np.ndarray,
+               shapes: Sequence[Shape], radius: float) -> list[Attachment]:
+    """The follower map of each piece onto the solved surface, where it sits on it: one closest-point
+    query for every following vertex of the region at once (their own triangles not followed), then
+    each piece's share of it (a loop over pieces, not vertices)."""
+    ids_of = [followers(p, moved) for p in pieces]
+    every = np.unique(np.concatenate(ids_of + [np.zeros(0, dtype=np.int64)]))
+    if every.size == 0 or surface.faces.size == 0:
+        return [Attachment(np.inf, -1, None) for _ in pieces]
+    near, kept = nearest(vertices, every, surface)
+    dist, weight = np.sqrt(near.d2), fade(vertices[every], shapes)
+    out = []
+    for piece, ids in zip(pieces, ids_of, strict=True):
+        rows = np.searchsorted(every, ids)
+        if ids.size == 0 or not np.isfinite(dist[rows]).all():
+            out.append(Attachment(np.inf, -1, None))
+            continue
+        gap = float(dist[rows].min())
+        onto = int(np.bincount(kept.owner[near.face[rows]]).argmax())
+        if gap > sits_on(vertices, piece, radius):
+            out.append(Attachment(gap, onto, None))
+            continue
+        corners = kept.faces[near.face[rows]]  # (n, 3) welded
+        src, cols = np.unique(corners.ravel(), return_inverse=True)
+        w = sp.csr_matrix(((near.bary[rows] * weight[rows, None]).ravel(), (np.repeat(np.arange(ids.size), 3),
+                           cols.ravel())), shape=(ids.size, src.size))
+        out.append(Attachment(gap, onto, Follow(ids, src, w)))
+    return out

@@ -25,7 +25,7 @@ from ._errors import ProxygridError, ProxygridMemoryError, SceneError
 from ._tolerances import MIN_ACTIVE_NODES
 from ._warn import followed, left_still, missed, note, peak, radii, subject
 from .flatten.piece import anchor_of, flatten_piece
-from .follow import Follow, Surface, attach, followers, on_solved, sits_on
+from .follow import Follow, Surface, attach_all, followers, on_solved, sits_on
 from ._validate import choice, direction_vector, first_unfit_force, resolution_or_spacing
 from .cut import cut_piece
 from .grid import ProxyGrid, build_grid
@@ -112,8 +112,9 @@ def build_region(
     0, 1, ...; the warnings name them. A region that catches no vertex, a piece made to follow and a
     piece left unmoved are noted in ``report.warnings`` (and in ``report.followed`` or
     ``report.skipped``). With ``timings``, seconds are added under "region", "projection" (cut and
-    flatten) and "grid". With ``maps`` (a `proxygrid.padded.PaddedMaps`: a moving force's), each
-    piece cut at the region takes its (u,v) from a padded map where one holds it.
+    flatten), "grid" and "transfer" (the followers' map). With ``maps`` (a
+    `proxygrid.padded.PaddedMaps`: a moving force's), each piece cut at the region takes its (u,v)
+    from a padded map where one holds it.
     """
     labels = list(range(len(states))) if labels is None else list(labels)
     t = time.perf_counter()
@@ -138,7 +139,10 @@ def build_region(
             aside.append(out)
         else:
             queue[:0] = [(part, False) for part in out]
-    return Region(grids, _followers(report, prep, aside, grids, selection.shapes, subject(labels), radius))
+    t = time.perf_counter()
+    follow = _followers(report, prep, aside, grids, selection.shapes, subject(labels), radius)
+    _add(timings, "transfer", t)  # the followers' map, a transfer from the solved pieces
+    return Region(grids, follow)
 
 
 def _by_area(prep: PreparedMesh, pieces: Sequence[Piece]) -> list[Piece]:
@@ -220,13 +224,14 @@ def _followers(report: DeformReport, prep: PreparedMesh, aside: Sequence[_Aside]
                shapes: Sequence[Any], who: str, radius: float) -> Follow | None:
     """The pieces not solved alone: each follows the solved surface it sits on (`proxygrid.follow`),
     or, with none near, stays still; either way it is said in ``report``."""
-    surface, moved = Surface.of(grids), _moved(grids)
-    every = np.unique(np.concatenate([followers(a.piece, moved) for a in aside] + [np.zeros(0, dtype=np.int64)]))
+    surface = Surface.of(grids)
+    moved = np.zeros(len(prep.vertices), dtype=bool)
+    moved[_moved(grids)] = True
+    attached = attach_all(prep.vertices, [a.piece for a in aside], surface, moved, shapes, radius)
     parts = []
-    for a in aside:
+    for a, att in zip(aside, attached, strict=True):
         if grids and followers(a.piece, moved).size == 0:
             continue  # every vertex of it inside is a vertex of a solved piece, and moves with it
-        att = attach(prep.vertices, a.piece, surface, moved, shapes, radius, every)
         if att.follow is None:
             near = "" if not grids else f" (no solved piece within {sits_on(prep.vertices, a.piece, radius):.3g})"
             _left_still(report, prep, a.piece, who, a.what, f"{a.why}: left unmoved{near}")

@@ -9,10 +9,11 @@ force center, motion outside the region).
 
 import numpy as np
 import pytest
+import trimesh
 
 import proxygrid as pg
 import _layered_assets as _assets
-from benchmarks.asset_checks import checks, displacement, force_of
+from benchmarks.asset_checks import Poke, checks, displacement, force_of
 
 CASES = {
     # name, poke: the warning expected (None: none)
@@ -187,3 +188,33 @@ def test_followers_do_not_depend_on_the_units(name, scale, meshes):
     assert len(notes) == len(notes1) == 1 and "made to follow" in notes[0]
     # the same dent within 1 % of its peak (a symmetric mesh: ties broken by round-off move the grid a little)
     np.testing.assert_allclose(ds / scale, d1, rtol=0, atol=1e-2 * np.abs(d1).max())
+
+
+def test_a_cloud_of_chips_on_a_sheet_rides_with_it_and_warns_once():
+    """Sixty tiny closed pieces (chips, seeds, sequins) lying on a sheet inside the sphere: each follows
+    the sheet, the warning comes once for the condition while the report lists every chip."""
+    import warnings
+
+    v, f = _assets._grid_sheet(-1, 1, -1, 1, 41)
+    chip = trimesh.creation.icosphere(subdivisions=0, radius=0.004)
+    rng = np.random.default_rng(3)
+    spots = rng.uniform(-0.3, 0.3, size=(60, 2))
+    parts = [(v, f)] + [(chip.vertices + [x, y, 0.005], chip.faces) for x, y in spots]
+    mesh = _assets._join(*parts)
+    poke = Poke(np.zeros(3), [0, 0, -1.0], 0.5)
+    report = pg.DeformReport()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        out = pg.deform(mesh, [force_of(poke, 1.0)], resolution=33, report=report)
+    d = out - mesh[0]
+    assert len(report.followed) == 60 and report.skipped == []
+    assert len([w for w in caught if issubclass(w.category, pg.ProxygridWarning)]) == 1
+    c = checks(mesh[0], mesh[1], poke, d)
+    assert c.crack < 1 and c.flips == 0 and c.outside == 0.0, c
+    # every chip moves as the sheet under its center
+    from proxygrid.closest import closest_on_surface
+
+    near = closest_on_surface(np.column_stack([spots, np.zeros(60)]), v, f)
+    under = np.einsum("ij,ijk->ik", near.bary, d[f[near.face]])
+    chips = d[len(v):].reshape(60, 12, 3).mean(axis=1)
+    assert np.abs(chips - under).max() < 0.05 * np.abs(d).max()
