@@ -105,12 +105,11 @@ def sits_on(vertices: np.ndarray, piece: Any, radius: float) -> float:
     return SITS_ON * radius + SITS_ON_EDGES * median_edge(vertices, piece)
 
 
-def nearest(vertices: np.ndarray, ids: np.ndarray, surface: Surface,
-            exclude: np.ndarray | None = None) -> tuple[Closest, Surface]:
+def nearest(vertices: np.ndarray, ids: np.ndarray, surface: Surface) -> tuple[Closest, Surface]:
     """The closest point on the solved surface of each of the vertices ``ids``, and that surface:
-    its triangles but those with a corner among ``exclude`` (default ``ids``): a vertex a solved
-    piece shares with a follower that claimed it is not moved by the grid, so it must not be followed."""
-    keep = ~np.isin(surface.faces, ids if exclude is None else exclude).any(axis=1)
+    its triangles but those with a corner among ``ids`` (a vertex a solved piece shares with a
+    follower that claimed it is not moved by the grid, so it must not be followed)."""
+    keep = ~np.isin(surface.faces, ids).any(axis=1)
     kept = Surface(surface.faces[keep], surface.owner[keep])
     return closest_on_surface(vertices[ids], vertices, kept.faces), kept
 
