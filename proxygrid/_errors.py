@@ -21,6 +21,11 @@ class ProxygridWarning(UserWarning):
     vertex count and where it is)."""
 
 
+class FoldError(ProxygridError):
+    """A patch that every map folds (flips faces, or overlaps its own border): the pipeline splits it
+    where it turns over (`proxygrid.select.split_at_folds`) before giving it up."""
+
+
 class ProxygridMemoryError(ProxygridError, MemoryError):
     """A run that would need, or needed, more memory than the process may allocate: said before the
     allocation where it can be estimated (the message names the option, its value, the estimate and

@@ -70,27 +70,31 @@ class Follow:
 
 
 class Surface(NamedTuple):
-    """The solved pieces of a region: their triangles (welded indices) and, for each, its piece."""
+    """The solved pieces of a region: their triangles (welded indices) and, for each, its piece
+    (an index into the grids); and the mask of the welded vertices the grids move."""
 
     faces: np.ndarray
     owner: np.ndarray
+    moved: np.ndarray
 
     @classmethod
-    def of(cls, grids: Sequence[Any]) -> Surface:
+    def of(cls, grids: Sequence[Any], n: int) -> Surface:
+        """The surface of ``grids`` on a mesh of ``n`` welded vertices."""
+        moved = np.zeros(n, dtype=bool)
+        for g in grids:
+            moved[g.moved] = True
         faces = [g.piece.vertices[g.piece.faces] for g in grids]
         if not faces:
-            return cls(np.zeros((0, 3), dtype=np.int64), np.zeros(0, dtype=np.int64))
+            return cls(np.zeros((0, 3), dtype=np.int64), np.zeros(0, dtype=np.int64), moved)
         owner = np.concatenate([np.full(len(f), k) for k, f in enumerate(faces)])
-        return cls(np.concatenate(faces), owner)
+        return cls(np.concatenate(faces), owner, moved)
 
 
 def followers(piece: Any, moved: np.ndarray) -> np.ndarray:
     """The welded vertices of a piece that would follow: those inside, but for any a grid moves
-    (``moved``: their indices, or a mask over every welded vertex)."""
+    (``moved``: a mask over every welded vertex)."""
     ids = piece.vertices[piece.inside]
-    if moved.dtype == bool:
-        return ids[~moved[ids]]
-    return ids[~np.isin(ids, moved)] if moved.size else ids
+    return ids[~moved[ids]]
 
 
 def median_edge(vertices: np.ndarray, piece: Any) -> float:
@@ -110,12 +114,11 @@ def nearest(vertices: np.ndarray, ids: np.ndarray, surface: Surface) -> tuple[Cl
     its triangles but those with a corner among ``ids`` (a vertex a solved piece shares with a
     follower that claimed it is not moved by the grid, so it must not be followed)."""
     keep = ~np.isin(surface.faces, ids).any(axis=1)
-    kept = Surface(surface.faces[keep], surface.owner[keep])
+    kept = Surface(surface.faces[keep], surface.owner[keep], surface.moved)
     return closest_on_surface(vertices[ids], vertices, kept.faces), kept
 
 
-def on_solved(vertices: np.ndarray, piece: Any, surface: Surface, moved: np.ndarray, radius: float,
-              hit: bool = False) -> str | None:
+def on_solved(vertices: np.ndarray, piece: Any, surface: Surface, radius: float, hit: bool = False) -> str | None:
     """Why a piece that could be solved alone follows the solved surface instead, or None:
 
     - a layer: at least LAYER_SHARE of its vertices inside the region lie within LAYER_GAP of the
@@ -125,14 +128,15 @@ def on_solved(vertices: np.ndarray, piece: Any, surface: Surface, moved: np.ndar
       eye in its socket, a button on a coat); not for the piece the force lands on (``hit``), which
       is solved where it can be, so the vertex under the force moves with its own dent.
     """
-    ids = followers(piece, moved)
+    ids = followers(piece, surface.moved)
     if ids.size == 0 or surface.faces.size == 0:
         return None
     dist = np.sqrt(nearest(vertices, ids, surface)[0].d2)
     if np.mean(dist <= LAYER_GAP * radius) >= LAYER_SHARE:
         return f"lies on a solved piece as a layer (within {LAYER_GAP:g} of the deformation radius)"
-    touches = dist.min() <= SITS_ON_EDGES * median_edge(vertices, piece)
-    if not hit and touches and dist.max() <= sits_on(vertices, piece, radius):
+    edge = median_edge(vertices, piece)
+    touches = dist.min() <= SITS_ON_EDGES * edge
+    if not hit and touches and dist.max() <= SITS_ON * radius + SITS_ON_EDGES * edge:
         return "touches a solved piece and lies within its reach"
     return None
 
@@ -149,39 +153,42 @@ def fade(points: np.ndarray, shapes: Sequence[Shape]) -> np.ndarray:
 
 
 class Attachment(NamedTuple):
-    """How a piece meets the solved surface: its nearest vertex's distance, the solved piece most of
-    its vertices are closest to (an index into the grids), and the map (None: it stays still)."""
+    """How a piece meets the solved surface: how many of its vertices would follow (0: every vertex
+    of it inside is a solved piece's, and moves with it), its nearest vertex's distance, the solved
+    piece most of its vertices are closest to (an index into the grids), and the map (None: it
+    stays still)."""
 
+    count: int
     gap: float
     onto: int
     follow: Follow | None
 
 
-def attach_all(vertices: np.ndarray, pieces: Sequence[Any], surface: Surface, moved: np.ndarray,
-               shapes: Sequence[Shape], radius: float) -> list[Attachment]:
+def attach_all(vertices: np.ndarray, pieces: Sequence[Any], surface: Surface, shapes: Sequence[Shape],
+               radius: float) -> list[Attachment]:
     """The follower map of each piece onto the solved surface, where it sits on it: one closest-point
     query for every following vertex of the region at once (their own triangles not followed), then
     each piece's share of it (a loop over pieces, not vertices)."""
-    ids_of = [followers(p, moved) for p in pieces]
+    ids_of = [followers(p, surface.moved) for p in pieces]
     every = np.unique(np.concatenate(ids_of + [np.zeros(0, dtype=np.int64)]))
     if every.size == 0 or surface.faces.size == 0:
-        return [Attachment(np.inf, -1, None) for _ in pieces]
+        return [Attachment(ids.size, np.inf, -1, None) for ids in ids_of]
     near, kept = nearest(vertices, every, surface)
     dist, weight = np.sqrt(near.d2), fade(vertices[every], shapes)
     out = []
     for piece, ids in zip(pieces, ids_of, strict=True):
         rows = np.searchsorted(every, ids)
         if ids.size == 0 or not np.isfinite(dist[rows]).all():
-            out.append(Attachment(np.inf, -1, None))
+            out.append(Attachment(ids.size, np.inf, -1, None))
             continue
         gap = float(dist[rows].min())
         onto = int(np.bincount(kept.owner[near.face[rows]]).argmax())
         if gap > sits_on(vertices, piece, radius):
-            out.append(Attachment(gap, onto, None))
+            out.append(Attachment(ids.size, gap, onto, None))
             continue
         corners = kept.faces[near.face[rows]]  # (n, 3) welded
         src, cols = np.unique(corners.ravel(), return_inverse=True)
         w = sp.csr_matrix(((near.bary[rows] * weight[rows, None]).ravel(), (np.repeat(np.arange(ids.size), 3),
                            cols.ravel())), shape=(ids.size, src.size))
-        out.append(Attachment(gap, onto, Follow(ids, src, w)))
+        out.append(Attachment(ids.size, gap, onto, Follow(ids, src, w)))
     return out

@@ -21,11 +21,11 @@ import numpy as np
 from solver import Coefficients
 
 from . import writeback
-from ._errors import ProxygridError, ProxygridMemoryError, SceneError
+from ._errors import FoldError, ProxygridError, ProxygridMemoryError, SceneError
 from ._tolerances import MIN_ACTIVE_NODES
 from ._warn import followed, left_still, missed, note, peak, radii, subject
 from .flatten.piece import anchor_of, flatten_piece
-from .follow import Follow, Surface, attach_all, followers, on_solved, sits_on
+from .follow import Follow, Surface, attach_all, on_solved, sits_on
 from ._validate import choice, direction_vector, first_unfit_force, resolution_or_spacing
 from .cut import cut_piece
 from .grid import ProxyGrid, build_grid
@@ -152,10 +152,6 @@ def _by_area(prep: PreparedMesh, pieces: Sequence[Piece]) -> list[Piece]:
     return [pieces[k] for k in sorted(range(len(pieces)), key=lambda k: -area[k])]
 
 
-def _moved(grids: Sequence[ProxyGrid]) -> np.ndarray:
-    return np.concatenate([g.moved for g in grids]) if grids else np.zeros(0, dtype=np.int64)
-
-
 def _solve_alone(prep: PreparedMesh, piece: Piece, selection: Any, states: Sequence[Any], options: GridOptions,
                  grids: list[ProxyGrid], how: tuple[float, bool, bool],
                  timings: dict[str, float] | None, maps: Any = None) -> ProxyGrid | _Aside | list[Piece]:
@@ -168,7 +164,7 @@ def _solve_alone(prep: PreparedMesh, piece: Piece, selection: Any, states: Seque
     if piece.enclosed and not square:
         return _Aside(piece, *_enclosed_words(piece))
     if grids and not square:
-        why = on_solved(prep.vertices, piece, Surface.of(grids), _moved(grids), radius, hit)
+        why = on_solved(prep.vertices, piece, Surface.of(grids, len(prep.vertices)), radius, hit)
         if why is not None:
             return _Aside(piece, "a piece", why)
     t = time.perf_counter()
@@ -187,11 +183,11 @@ def _solve_alone(prep: PreparedMesh, piece: Piece, selection: Any, states: Seque
     except ProxygridError as err:
         _add(timings, "projection", t)
         parts = split_at_folds(prep, piece, anchor_of(states, selection.shapes)) if may_split else []
-        if "folds" in str(err) and parts:
+        if isinstance(err, FoldError) and parts:
             return parts
         return _Aside(piece, "a piece", f"cannot be solved alone ({err})")
     active = int(proxy.active.sum())
-    if not square and _too_small(active, proxy.h, states):
+    if not square and _too_small(active, proxy.h, radius):
         return _Aside(piece, "a piece", f"is too small to solve alone: {active} active grid nodes, fewer than "
                       f"the {MIN_ACTIVE_NODES} of the 13-point stencil")
     return proxy
@@ -214,9 +210,8 @@ def _enclosed_words(piece: Any) -> tuple[str, str]:
     return "an open sheet", "lies wholly inside the sphere with no part outside to hold it"
 
 
-def _too_small(active: int, h: float, states: Sequence[Any]) -> bool:
+def _too_small(active: int, h: float, radius: float) -> bool:
     """Fewer active nodes than MIN_ACTIVE_NODES on a grid where the force's whole disc holds more."""
-    radius = max(s.deform_radius for s in states)
     return active < MIN_ACTIVE_NODES <= math.pi * radius**2 / h**2
 
 
@@ -224,13 +219,11 @@ def _followers(report: DeformReport, prep: PreparedMesh, aside: Sequence[_Aside]
                shapes: Sequence[Any], who: str, radius: float) -> Follow | None:
     """The pieces not solved alone: each follows the solved surface it sits on (`proxygrid.follow`),
     or, with none near, stays still; either way it is said in ``report``."""
-    surface = Surface.of(grids)
-    moved = np.zeros(len(prep.vertices), dtype=bool)
-    moved[_moved(grids)] = True
-    attached = attach_all(prep.vertices, [a.piece for a in aside], surface, moved, shapes, radius)
+    attached = attach_all(prep.vertices, [a.piece for a in aside], Surface.of(grids, len(prep.vertices)), shapes,
+                          radius)
     parts = []
     for a, att in zip(aside, attached, strict=True):
-        if grids and followers(a.piece, moved).size == 0:
+        if grids and att.count == 0:
             continue  # every vertex of it inside is a vertex of a solved piece, and moves with it
         if att.follow is None:
             near = "" if not grids else f" (no solved piece within {sits_on(prep.vertices, a.piece, radius):.3g})"

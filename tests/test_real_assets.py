@@ -112,7 +112,7 @@ def test_a_fold_under_every_map_is_split_and_solved(monkeypatch, meshes):
     """A patch that folds under every map (here: made to, for the whole patch) is split where it turns
     over; the base is solved and the flap follows it, and the vertex under the force moves."""
     from proxygrid import pipeline
-    from proxygrid._errors import ProxygridError
+    from proxygrid._errors import FoldError
 
     real = pipeline.flatten_piece
     whole = {}
@@ -121,7 +121,7 @@ def test_a_fold_under_every_map_is_split_and_solved(monkeypatch, meshes):
         n = len(cut.piece.faces)
         whole.setdefault("faces", n)
         if n == whole["faces"]:
-            raise ProxygridError("faces: the patch folds: the conformal map flips 9 of 99 triangles")
+            raise FoldError("faces: the patch folds: the conformal map flips 9 of 99 triangles")
         return real(cut, *args, **kwargs)
 
     monkeypatch.setattr(pipeline, "flatten_piece", folding)

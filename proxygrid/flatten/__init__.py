@@ -19,7 +19,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .._errors import ProxygridError
+from .._errors import FoldError, ProxygridError
 from .._tolerances import AXIS_TOL, DEGENERATE_TOL, FLIP_TOL, NORMAL_TOL
 from .._validate import as_point, as_triangles, as_vertices
 from ..registry import DEFAULT_PROJECTION, PROJECTIONS, ProjectionName, flatten_order
@@ -186,7 +186,7 @@ def _first_unfolded(
         if n_cross == 0:
             return uv, flips, entry.name
         folds[entry.name] = f"overlaps itself ({n_cross} crossings of its border)"
-    raise ProxygridError("faces: the patch folds: " + ", ".join(f"the {k} map {why}" for k, why in folds.items()))
+    raise FoldError("faces: the patch folds: " + ", ".join(f"the {k} map {why}" for k, why in folds.items()))
 
 
 def flatten(
