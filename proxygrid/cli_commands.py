@@ -128,8 +128,9 @@ def _render_values(args: argparse.Namespace, from_file: dict[str, Any]) -> dict[
 def _render_request(args: argparse.Namespace, from_file: dict[str, Any]) -> Any:
     """The RenderOptions of a command (the scene file's [render], then the flags), or None: no render."""
     if args.movie is not None:
-        if args.movie.suffix.lower() not in (".gif", ".mp4"):
-            raise CommandError(f"--movie: {args.movie}: a movie must end in .gif or .mp4")
+        from .cli_render import check_movie_name
+
+        check_movie_name(args.movie)
         if args.movie.is_dir():
             raise CommandError(f"--movie: {args.movie}: is a folder")
     if not (args.render or args.movie is not None):

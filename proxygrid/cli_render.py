@@ -37,6 +37,14 @@ def glue_axis_values(argv: list[str] | tuple[str, ...]) -> list[str]:
     return out
 
 
+def check_movie_name(movie: Path) -> None:
+    """One line (CommandError) for a --movie that is not a .gif or .mp4 file."""
+    from .cli_options import CommandError
+
+    if movie.suffix.lower() not in (".gif", ".mp4"):
+        raise CommandError(f"--movie: {movie}: a movie must end in .gif or .mp4")
+
+
 def check_movie_tools(movie: Path) -> None:
     """A clear one-line error before any work when the movie extra is missing."""
     import importlib.util

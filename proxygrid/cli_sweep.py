@@ -92,8 +92,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         if key in sets:
             raise CommandError(f"--set: {key}: given twice")
         sets[key] = values
-    if args.movie is not None and args.movie.suffix.lower() not in (".gif", ".mp4"):
-        raise CommandError(f"--movie: {args.movie}: a movie must end in .gif or .mp4")
+    if args.movie is not None:
+        from .cli_render import check_movie_name
+
+        check_movie_name(args.movie)
     if args.scheduler is not None or worker_count(args.workers) > 0:
         require_dask("--scheduler" if args.scheduler is not None else "--workers")
     sw = prepare_sweep(args.scene, sets, args)
@@ -147,13 +149,12 @@ class _Guarded:
 def cmd_render(args: argparse.Namespace) -> int:
     """``proxygrid render DIR``."""
     from .cli_commands import _render_values
-    from .cli_render import check_movie_tools
+    from .cli_render import check_movie_name, check_movie_tools
     from .dask_cluster import client_for, require_dask, worker_count
     from .render_dir import prepare_render
 
     if args.movie is not None:
-        if args.movie.suffix.lower() not in (".gif", ".mp4"):
-            raise CommandError(f"--movie: {args.movie}: a movie must end in .gif or .mp4")
+        check_movie_name(args.movie)
         check_movie_tools(args.movie)
     local = args.scheduler is None
     if not local or worker_count(args.workers) > 0:

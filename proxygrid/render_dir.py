@@ -80,7 +80,7 @@ def prepare_render(folder: Path, name: str | None, overrides: dict[str, Any], ov
                    workers: int) -> tuple[Any, list[Part]]:
     """The run record and the parts of its render, its look found from every frame; ProxygridError
     for a missing record, mesh or frame, a bad option, an existing image without ``overwrite``."""
-    from .cli_job import frame_path
+    from .frame_writers import frame_path
     from .render import check_options, sequence_look
     from .render_options import RenderOptions
     from .render_sequence import Shots
@@ -91,6 +91,11 @@ def prepare_render(folder: Path, name: str | None, overrides: dict[str, Any], ov
     from .cli_options import one_flag
 
     record = read_run_record(folder, name)
+    from .registry import OUTPUT_FORMATS
+
+    if not OUTPUT_FORMATS[record.format].sequence:
+        raise ProxygridError(f"{record.path}: the run wrote a {record.format} cache, not frame files: render it "
+                             "with --render on the run, or run it again with --format obj or ply")
     try:
         options = check_options(RenderOptions(**{**record.render, **overrides}))
     except ProxygridError as err:

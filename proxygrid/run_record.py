@@ -75,7 +75,7 @@ class RunRecord:
 
     def frame_files(self) -> list[tuple[int | None, Path]]:
         """(frame number or None for the static deformation, its mesh file), in order."""
-        from .cli_job import frame_path
+        from .frame_writers import frame_path
 
         folder = self.path.parent
         if self.frames is None:

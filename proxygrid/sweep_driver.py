@@ -106,15 +106,14 @@ def run_sweep(sw: Sweep, client: Any, *, say: Callable[[str], None] | None = Non
     def on_lost(i: int, err: BaseException) -> dict[str, Any]:
         return {"status": "failed", "error": f"lost on its worker: {error_line(err)}", "out": sw.tasks[i].out}
 
-    left = run_tasks(client, run_case, sw.tasks, on_result, on_lost)
+    run_tasks(client, run_case, sw.tasks, on_result, on_lost)
     missing = [k for k, row in enumerate(rows) if row is None]  # not run, or cut short before its row
     for i in missing:
         task = sw.tasks[i]
         rows[i] = {"case": task.index, **task.values, "status": "cancelled", "error": "cancelled (Ctrl-C)",
                    "out": task.out}
-    table = [r for r in rows if r is not None]
-    write_table(sw, table)
-    return table, bool(left or missing)
+    write_table(sw, rows)
+    return rows, bool(missing)
 
 
 def _cell(value: Any) -> str:
