@@ -37,12 +37,10 @@ from .select import PreparedMesh, select
 
 @dataclass(eq=False)
 class _Padded:
-    """One padded map: the welded vertices it gives (u,v) to (sorted), their (u,v), its ball."""
+    """One padded map: the welded vertices it gives (u,v) to (sorted), their (u,v), its method."""
 
     ids: np.ndarray
     uv: np.ndarray
-    center: np.ndarray
-    radius: float
     method: str
     used: int = 0
 
@@ -112,7 +110,7 @@ class PaddedMaps:
         uv = flat.lift_uv[: padded.n_real].copy()
         uv[~best.inside] = np.nan  # outside the padded ball: carried past the cut, not a map
         self.made += 1
-        return _Padded(best.vertices, uv, center, float(ball.deform_radius), flat.method)
+        return _Padded(best.vertices, uv, flat.method)
 
 
 #: Why a padded map gives no FlatPiece for a region: the region leaves it, or its scale varies too much.
@@ -127,7 +125,8 @@ def _restricted(entry: _Padded, cut: Cut, states: Sequence[Any], u_axis: np.ndar
     found = entry.ids[pos] == ids
     uv = np.full((len(ids), 2), np.nan)
     uv[found] = entry.uv[pos[found]]
-    lift = cut.values() @ uv  # NaN where a cut point's edge leaves the padded map
+    values = cut.values()
+    lift = values @ uv  # NaN where a cut point's edge leaves the padded map
     faces = cut.faces
     q = lift[faces]
     if not np.isfinite(q).all():
@@ -152,7 +151,7 @@ def _restricted(entry: _Padded, cut: Cut, states: Sequence[Any], u_axis: np.ndar
     lift = lift * inside_scale(cut.points, faces, lift)
     n = cut.n_real
     lift = carry_past_cuts(cut.split, lift, n)
-    return FlatPiece(lift[:n], lift, faces, cut.points, cut.values(), normal, entry.method)
+    return FlatPiece(lift[:n], lift, faces, cut.points, values, normal, entry.method)
 
 
 def _scale_spread(points: np.ndarray, faces: np.ndarray, uv: np.ndarray) -> float:

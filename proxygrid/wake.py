@@ -67,9 +67,9 @@ def wake(previous: Sequence[ForceState], points: np.ndarray, current: Sequence[F
         inside = inside_any(points, [shape_of(s)])
         needed = inside & ~held
         if needed.any():
-            s = _trimmed(s, points[needed])
-            keep.append(s._replace(magnitude=0.0))
-            held |= inside_any(points, [shape_of(s)])
+            t = _trimmed(s, points[needed])
+            keep.append(t._replace(magnitude=0.0))
+            held |= inside if t is s else inside_any(points, [shape_of(t)])  # a sphere is not trimmed
     if merge and len(keep) > WAKE_SHAPES:
         keep = keep[: WAKE_SHAPES - 1] + _chains(keep[WAKE_SHAPES - 1 :])
     return keep

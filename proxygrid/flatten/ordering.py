@@ -18,11 +18,11 @@ import scipy.sparse as sp
 from .._tolerances import ND_LEAF
 
 
-def nested_dissection(points: np.ndarray, matrix: sp.spmatrix, leaf: int = ND_LEAF) -> np.ndarray:
+def nested_dissection(points: np.ndarray, matrix: sp.spmatrix) -> np.ndarray:
     """(k,) a permutation of the k unknowns at ``points`` (k, 3) for ``matrix`` (k, k), whose
     pattern gives the neighbours: unknowns numbered part by part, each separator after its parts."""
     k = len(points)
-    levels = max(0, int(np.ceil(np.log2(max(k, 1) / leaf))))
+    levels = max(0, int(np.ceil(np.log2(max(k, 1) / ND_LEAF))))
     coo = sp.coo_matrix(matrix)
     upper = coo.row < coo.col
     rows, cols = coo.row[upper].astype(np.int64), coo.col[upper].astype(np.int64)
