@@ -64,6 +64,7 @@ class Surface:
 
     def __init__(self, rest: np.ndarray, faces: np.ndarray, incidence: Any, tree: Any) -> None:
         self.rest, self.faces, self.incidence, self.tree = rest, faces, incidence, tree
+        self._rest_normals: np.ndarray | None = None  # made when first asked: the rest mesh does not change
 
     def near(self, center: np.ndarray, radius: float) -> np.ndarray:
         """The rest vertices within ``radius`` of ``center``, or the nearest one if none is."""
@@ -71,8 +72,12 @@ class Surface:
         return idx if idx.size else np.atleast_1d(np.asarray(self.tree.query(center)[1], dtype=np.int64))
 
     def normals(self, vertices: np.ndarray | None = None) -> np.ndarray:
-        """(n, 3) unit vertex normals of the rest mesh, or of the same faces on ``vertices``."""
-        return vertex_normals(self.rest if vertices is None else vertices, self.faces, incidence=self.incidence)
+        """(n, 3) unit vertex normals of the rest mesh (computed once), or of the same faces on ``vertices``."""
+        if vertices is not None:
+            return vertex_normals(vertices, self.faces, incidence=self.incidence)
+        if self._rest_normals is None:
+            self._rest_normals = vertex_normals(self.rest, self.faces, incidence=self.incidence)
+        return self._rest_normals
 
     def mean_normal(self, center: np.ndarray, radius: float, normals: np.ndarray | None = None) -> np.ndarray:
         """The outward normal of the surface around ``center`` (the mean of the vertex normals there)."""
