@@ -17,7 +17,7 @@ cgroup's headroom, MemAvailable or RLIMIT_AS, whichever is smallest) the run is 
 A MemoryError that still happens in the pipeline becomes a `ProxygridMemoryError` (`memory_errors`).
 
 Time. A frame is ceil((1/fps)/dt) substeps. More than ``MANY_SUBSTEPS`` a frame (the default dt makes
-10), or an estimated ``SLOW_FRAME_SECONDS`` of solving a frame, warns when the scene is made, before
+6 at 24 fps), or an estimated ``SLOW_FRAME_SECONDS`` of solving a frame, warns when the scene is made, before
 any substep, with the estimate (`substep_note`); ``max_substeps`` refuses more than that many
 (`check_max_substeps`).
 """
@@ -32,7 +32,7 @@ from solver import footprint
 
 from ._errors import ProxygridMemoryError, SceneError
 from ._warn import Note
-from .registry import REGIONS
+from .registry import DEFAULT_DT, REGIONS
 
 #: Substeps a frame beyond which a scene warns (100 times the default dt's 10).
 MANY_SUBSTEPS = 1000
@@ -122,8 +122,9 @@ def substep_note(substeps: int, fps: float, dt: float, options: Any, forces: Seq
         return None
     return Note(
         f"dt={dt:g}: {substeps} substeps a frame at fps={fps:g} (the usual is up to {MANY_SUBSTEPS}; the "
-        f"default dt makes 10): about {_duration(seconds)} of solving a frame on {side} x {side} grids; both "
-        "schemes are stable at any dt, so a larger dt is safe (max_substeps refuses such runs)",
+        f"default dt={DEFAULT_DT:.4g} makes {math.ceil((1 / fps) / DEFAULT_DT - 1e-9)}): about {_duration(seconds)} "
+        f"of solving a frame on {side} x {side} grids; every scheme is stable at any dt, so a larger dt is safe "
+        "(max_substeps refuses such runs)",
         key="many substeps")
 
 

@@ -106,12 +106,14 @@ class UsdCache(FrameWriter):
         self.stage.SetStartTimeCode(float(self._first or 0))
         self.stage.SetEndTimeCode(float(last))
         try:
-            self.stage.GetRootLayer().Save()
+            if not self.stage.GetRootLayer().Save():
+                raise OSError(f"USD did not save {self._tmp.name}")
             del self.stage
             _atomic.commit(self._tmp, self.path)
-        except OSError as exc:
+        except (OSError, RuntimeError) as exc:  # pxr raises Tf.ErrorException, a RuntimeError
             self.abort()
-            raise MeshError(f"{self.path}: cannot write: {exc.strerror or exc}") from None
+            reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc).splitlines()[0]
+            raise MeshError(f"{self.path}: cannot write: {reason}") from None
         self.written = [self.path]
         return self.written
 

@@ -91,3 +91,16 @@ def test_write_frames_from_python_usda_and_a_frame_between_equal_neighbours(tmp_
     assert points.GetTimeSamples() == [1, 3, 4, 5, 6] and stage.GetTimeCodesPerSecond() == 25
     for k, v in frames:
         np.testing.assert_array_equal(np.array(points.Get(k)), mesh.file_vertices(v).astype(np.float32))
+
+
+def test_a_usd_layer_that_does_not_save_is_one_error_and_leaves_nothing(tmp_path, monkeypatch):
+    from pxr import Sdf
+
+    from proxygrid import MeshError
+    from proxygrid.frame_writers import write_frames
+
+    mesh = load_mesh(write_quad_obj(tmp_path / "sheet.obj"))
+    monkeypatch.setattr(Sdf.Layer, "Save", lambda self, *args: False)
+    with pytest.raises(MeshError, match=r"anim\.usd: cannot write: USD did not save"):
+        write_frames(tmp_path / "anim.usd", mesh, [(1, mesh.vertices), (2, mesh.vertices + 0.1)], fps=25)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sheet.obj"]
