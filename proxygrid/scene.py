@@ -42,7 +42,7 @@ from .pipeline import GridOptions, build_region, check_forces_fit, static_path
 from .plastic import plastic_flow
 from .registry import DEFAULT_DT, DEFAULT_PROJECTION, DEFAULT_REGION, DEFAULT_SCHEME, REGIONS, SCHEME_NAMES
 from .select import group_forces, prepared
-from .solve import make_stepper, stiffness_only
+from .solve import make_stepper, needs_solve, stiffness_only
 from .stats import DeformReport, FrameStats, RunSummary, zero_times
 from .padded import PaddedMaps
 from .wake import sphere_key, wake, without_contained
@@ -393,7 +393,7 @@ class Scene:
         st.update(coefficients, self.substep)
         work.lap("factorization", t1)
         signature = (load.tobytes(), coefficients, tuple(slopes))
-        if not load.any() and not any(slopes) and st.at_rest:
+        if not needs_solve(load, slopes) and st.at_rest:
             work.reasons.add(SKIP_REST)
         elif patch.settled == signature:
             work.reasons.add(SKIP_SETTLED)
@@ -448,7 +448,7 @@ class Scene:
         q, v = st.displacement, st.velocity
         peak_q = float(np.abs(q).max())
         moves = float(np.abs(v).max()) * (1.0 / self.fps)
-        if not load.any() and not any(mat.slopes):
+        if not needs_solve(load, mat.slopes):
             if max(peak_q, moves) <= REST_TOL * max(self._peak, peak_q):
                 st.reset()
         elif moves <= SETTLE_TOL * peak_q:

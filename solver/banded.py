@@ -16,6 +16,8 @@ import scipy.sparse.linalg as spla
 from scipy.linalg import lapack
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
+from ._errors import SolverError
+
 __all__ = ["BandedFactor", "factorize"]
 
 #: A band wider than this fraction of the unknowns is left to SuperLU (the band's fill would
@@ -57,7 +59,7 @@ class BandedFactor:
         ab[lower + upper + b.row - b.col, b.col] = b.data
         lu, piv, info = lapack.dgbtrf(ab, lower, upper)
         if info != 0:
-            raise RuntimeError(f"banded LU: the system is singular (U[{info - 1}, {info - 1}] = 0)")
+            raise SolverError(f"the system is singular (banded LU: U[{info - 1}, {info - 1}] = 0)")
         self._lu, self._piv = lu, piv
 
     @property
@@ -73,7 +75,7 @@ class BandedFactor:
         else:
             y, info = lapack.dgbtrs(self._lu, self.lower, self.upper, x, self._piv)
         if info != 0:
-            raise RuntimeError(f"banded solve: LAPACK info {info}")
+            raise SolverError(f"banded solve: LAPACK info {info}")
         out = np.empty_like(y)
         out[self.perm] = y
         return out[:, 0] if one else out
@@ -102,4 +104,7 @@ def factorize(a: sp.spmatrix):
     width = int(np.abs(b.col - b.row).max()) if b.nnz else 0
     if n <= SMALL or width <= BAND_FRACTION * n:
         return BandedFactor(b, perm)
-    return spla.splu(a.tocsc(), permc_spec="MMD_AT_PLUS_A")
+    try:
+        return spla.splu(a.tocsc(), permc_spec="MMD_AT_PLUS_A")
+    except RuntimeError as err:  # SuperLU: "Factor is exactly singular"
+        raise SolverError(f"the system is singular (SuperLU: {err})") from None

@@ -3,6 +3,7 @@ for the symmetric rectangle, the nonsymmetric true-edge disc and a metric grid; 
 the band would be wide."""
 
 import numpy as np
+import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
@@ -80,3 +81,19 @@ def test_static_refined_reaches_the_static_solve_with_the_steppers_own_factor():
     # where mass dominates the stiffness the refinement is too slow: refused, not wrong
     heavy = Stepper(shape + (3,), 1.0 / 32, Coefficients(1.0, 2.0, 1.0, density=1.0), 1 / 240)
     assert heavy.static_refined(load, tol=1e-9, max_iter=4) is None
+
+
+def test_a_singular_system_is_a_solver_error_on_both_paths(monkeypatch):
+    """A singular system says so as a SolverError (one line), on the band and on SuperLU alike."""
+    import scipy.sparse as sp
+
+    from solver import banded
+    from solver._errors import SolverError
+
+    a = sp.csr_matrix(np.diag([1.0, 0.0, 2.0]))
+    with pytest.raises(SolverError, match="the system is singular"):
+        banded.factorize(a)
+    monkeypatch.setattr(banded, "SMALL", 0)
+    monkeypatch.setattr(banded, "BAND_FRACTION", -1.0)  # every band counts as wide: SuperLU
+    with pytest.raises(SolverError, match=r"the system is singular \(SuperLU"):
+        banded.factorize(a)
