@@ -9,13 +9,12 @@ from __future__ import annotations
 
 import os
 import shutil
-import tempfile
-from contextlib import contextmanager
 from pathlib import Path
-from typing import Iterator, Sequence
+from typing import Sequence
 
 import numpy as np
 
+from ._atomic import write_atomic_path
 from ._errors import ProxygridError
 
 __all__ = ["FrameLabel", "copy_png", "frame_path", "image_targets", "save_png", "text_color", "write_movie"]
@@ -48,34 +47,17 @@ def image_targets(out_dir: str | os.PathLike, name: str, numbers: Sequence[int],
     return targets
 
 
-@contextmanager
-def _atomic(target: Path, suffix: str) -> Iterator[str]:
-    """A temporary file next to ``target``, renamed onto it with the usual permissions (mkstemp
-    makes it 0600) when the block completes, removed when it fails."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix, dir=target.parent)
-    os.close(fd)
-    try:
-        yield tmp
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def save_png(image: np.ndarray, target: Path) -> None:
     """Write an (h, w, 3) uint8 image as PNG."""
     from PIL import Image
 
-    with _atomic(target, ".png") as tmp:
+    with write_atomic_path(target) as tmp:
         Image.fromarray(image).save(tmp, format="PNG", compress_level=1)
 
 
 def copy_png(source: Path, target: Path) -> None:
     """Copy the image ``source`` to ``target``."""
-    with _atomic(target, ".png") as tmp:
+    with write_atomic_path(target) as tmp:
         shutil.copyfile(source, tmp)
 
 
@@ -146,7 +128,7 @@ def write_movie(images: Sequence[str | os.PathLike], path: str | os.PathLike, fp
     if not frames:
         raise ProxygridError(f"{target}: no images to join")
     target.parent.mkdir(parents=True, exist_ok=True)
-    with _atomic(target, suffix) as tmp:
+    with write_atomic_path(target) as tmp:
         if suffix == ".gif":
             iio.imwrite(tmp, np.stack(frames), duration=1000.0 / fps, loop=0)
         else:
