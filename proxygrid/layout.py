@@ -71,20 +71,10 @@ class FileLayout:
         """(c,) the position index of each corner, as the file wrote it."""
         return self.vertex_of[self.corner_vertex]
 
-    @property
-    def face_start(self) -> NDArray[np.int64]:
-        """(f,) the first corner of each face."""
-        return np.cumsum(self.sizes) - self.sizes
-
     def has_uv(self) -> bool:
         """Every corner has a UV."""
         return (self.uv_values is not None and self.corner_uv is not None
                 and bool((self.corner_uv >= 0).all()))
-
-    def has_normals(self) -> bool:
-        """Every corner has a normal index."""
-        return (self.normal_values is not None and self.corner_normal is not None
-                and bool((self.corner_normal >= 0).all()))
 
     def file_positions(self, vertices: NDArray[np.float64]) -> NDArray[np.float64]:
         """(p, 3) positions in the file's order from `vertices` (n, 3) in the loaded order.

@@ -173,6 +173,18 @@ class Mesh:
             )
         return values_w[self.weld_index]
 
+    @cached_property
+    def _smoothing_groups(self) -> tuple[NDArray[np.int64], int]:
+        """The smoothing group of each loaded vertex and their count (`compute_normals`): the same for
+        every shape, so found once (a frame writer asks for normals every frame)."""
+        if self.normals is None:
+            return self.weld_index, len(self.welded_vertices)
+        quantized = np.round(self.normals / NORMAL_MATCH_TOLERANCE).astype(np.int64)
+        keys = np.column_stack([self.weld_index, quantized])
+        _, groups = np.unique(keys, axis=0, return_inverse=True)
+        groups = groups.reshape(-1)
+        return groups, int(groups.max()) + 1
+
     def compute_normals(self, vertices: ArrayLike | None = None) -> NDArray[np.float64]:
         """Unit vertex normals for the shape `vertices` (n, 3) (default: the loaded shape).
 
@@ -183,14 +195,7 @@ class Mesh:
         gets its input normal, normalised, or zero.
         """
         verts = self.vertices if vertices is None else self._check_shape(vertices, "vertices")
-        if self.normals is None:
-            groups, n_groups = self.weld_index, len(self.welded_vertices)
-        else:
-            quantized = np.round(self.normals / NORMAL_MATCH_TOLERANCE).astype(np.int64)
-            keys = np.column_stack([self.weld_index, quantized])
-            _, groups = np.unique(keys, axis=0, return_inverse=True)
-            groups = groups.reshape(-1)
-            n_groups = int(groups.max()) + 1
+        groups, n_groups = self._smoothing_groups
         index = groups[self.faces].reshape(-1)
         weights = np.repeat(face_normals(verts, self.faces), 3, axis=0)
         summed = np.column_stack(
