@@ -39,14 +39,14 @@ def output_format(name: str, where: str = "format") -> OutputFormat:
     if entry is None:
         raise ProxygridError(f"{where}: expected one of {', '.join(OUTPUT_FORMATS)}, got {name!r}")
     if entry.needs is not None:
-        module, extra = entry.needs
+        module, extra, package = entry.needs
         try:
             found = importlib.util.find_spec(module) is not None
         except (ImportError, ValueError):
             found = False
         if not found:
             raise ProxygridError(f"{where}: {entry.name} needs the {extra} extra: python -m pip install -e "
-                                 f"\".[{extra}]\" (or pip install usd-core)")
+                                 f"\".[{extra}]\" (or pip install {package})")
     return entry
 
 

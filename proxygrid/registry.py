@@ -176,8 +176,9 @@ class OutputFormat:
     sequence: bool
     #: "module:class" of its `proxygrid.frame_writers.FrameWriter`, resolved when first used.
     writer: str
-    #: The module it needs that is not a dependency, and the extra that installs it (None: none).
-    needs: tuple[str, str] | None
+    #: The module it needs that is not a dependency, the extra that installs it and the package on
+    #: PyPI that provides it (None: none).
+    needs: tuple[str, str, str] | None
     summary: str
     #: A cache file may also end in this suffix, for its text form (USD's .usda).
     text_suffix: str | None = None
@@ -194,7 +195,7 @@ OUTPUT_FORMATS: dict[str, OutputFormat] = _by_name(
                  summary="one OBJ file per frame, in the input's own numbering (the default)"),
     OutputFormat("ply", ".ply", sequence=True, writer="proxygrid.frame_writers:MeshSequence", needs=None,
                  summary="one PLY file per frame, in the input's own numbering"),
-    OutputFormat("usd", ".usd", sequence=False, writer="proxygrid.usd:UsdCache", needs=("pxr", "usd"),
+    OutputFormat("usd", ".usd", sequence=False, writer="proxygrid.usd:UsdCache", needs=("pxr", "usd", "usd-core"),
                  summary="one USD file (DIR/<mesh>.usd): the rest topology, UVs and time-sampled points",
                  text_suffix=".usda"),
     OutputFormat("pc2", ".pc2", sequence=False, writer="proxygrid.pc2:Pc2Cache", needs=None,

@@ -104,3 +104,17 @@ def test_a_usd_layer_that_does_not_save_is_one_error_and_leaves_nothing(tmp_path
     with pytest.raises(MeshError, match=r"anim\.usd: cannot write: USD did not save"):
         write_frames(tmp_path / "anim.usd", mesh, [(1, mesh.vertices), (2, mesh.vertices + 0.1)], fps=25)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sheet.obj"]
+
+
+def test_usd_without_usd_core_is_one_line_naming_the_extra(tmp_path, monkeypatch, capsys):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "pxr" else real(name, *a))
+    source = write_quad_obj(tmp_path / "sheet.obj")
+    assert main(["deform", str(source), *FLAGS, "--frames", "1:3", "--out", str(tmp_path / "out"),
+                 "--format", "usd", "-q"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and 'needs the usd extra: python -m pip install -e ".[usd]" (or pip install ' \
+        'usd-core)' in err
+    assert not (tmp_path / "out").exists()
