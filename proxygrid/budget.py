@@ -79,16 +79,21 @@ def _radii(forces: Sequence[Any]) -> list[float]:
     return [float(v) for f in forces for v in f.tracks["deform_radius"].values.ravel()]
 
 
+def _side(options: Any, radius: float) -> int:
+    """Nodes a side of the grid of a deformation ``radius`` on a flat piece: the grid stage's own rule
+    (`proxygrid.grid.grid_size`, or `box_grid_size` for the box region)."""
+    from .grid import box_grid_size, grid_size  # grid imports this module
+
+    size = box_grid_size if REGIONS[options.region].square else grid_size
+    return size(radius, options.resolution, options.spacing)[1]
+
+
 def fewest_nodes(options: Any, forces: Sequence[Any]) -> int:
     """Nodes a side the grid has at least, from the options and the forces alone (``resolution``, or
     what ``spacing`` gives the smallest deformation radius)."""
     if options.spacing is None:
         return int(options.resolution)
-    radius = min(_radii(forces), default=0.0)
-    h = float(options.spacing)
-    if REGIONS[options.region].square:
-        return 2 * int(math.ceil(radius / h)) + 1
-    return 2 * int(math.ceil(radius / h)) + 3
+    return _side(options, min(_radii(forces), default=0.0))
 
 
 def check_options(options: Any, forces: Sequence[Any], *, vertices: int = 0, factorizations: int = 1) -> None:
@@ -109,7 +114,7 @@ def frame_seconds(substeps: int, options: Any, forces: Sequence[Any]) -> tuple[f
     total, side = 0.0, 0
     for f in forces:
         radius = max(float(v) for v in f.tracks["deform_radius"].values.ravel())
-        n = int(options.resolution) if options.spacing is None else 2 * int(math.ceil(radius / options.spacing)) + 3
+        n = int(options.resolution) if options.spacing is None else _side(options, radius)
         side = max(side, n)
         total += footprint.substep_seconds(_unknowns((n, n), options.region), footprint.grid_bandwidth(n))
     return substeps * total, side
