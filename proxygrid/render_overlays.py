@@ -210,12 +210,11 @@ class Overlays:
         actor.SetVisibility(True)
         return poly
 
-    def update(self, states: Sequence[Any], fr: Any, vertices: np.ndarray) -> None:
+    def update(self, states: Sequence[Any], fr: Any, vertices: np.ndarray, normals: np.ndarray | None = None) -> None:
         """Show the overlays of the force states ``states`` on frame ``fr`` (``vertices``: its welded
-        vertex positions)."""
+        vertex positions; ``normals``: their vertex normals where the caller has them already)."""
         for _, actor in self.slots.values():
             actor.SetVisibility(False)
-        normals = None
         for i, s in enumerate(states):
             if not s.on:
                 continue

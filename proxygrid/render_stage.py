@@ -212,10 +212,12 @@ class Stage:
         v = self.view.welded(np.asarray(fr.vertices))
         self.poly.points[:] = v
         self.poly.point_data["displacement"][:] = np.linalg.norm(self.view.welded(np.asarray(fr.displacement)), axis=1)
+        normals = None
         if self.options.smooth_shading:
-            self.poly.point_data.active_normals[:] = self.view.surface.normals(v)
+            normals = self.view.surface.normals(v)
+            self.poly.point_data.active_normals[:] = normals
         self.poly.Modified()
-        self.overlays.update(states, fr, v)
+        self.overlays.update(states, fr, v, normals)
 
     def close(self) -> None:
         """Clear the plotter and keep it for the next sequence (or free it, when one is kept)."""
