@@ -28,7 +28,7 @@ import numpy as np
 from ._errors import ProxygridError
 from ._tolerances import PAD_KEEP, PAD_MARGIN, PAD_SCALE_SPREAD
 from .cut import Cut, cut_piece
-from .flatten.geometry import mean_normal, patch_geometry, scatter
+from .flatten.geometry import mean_normal, patch_geometry, scatter, signed_areas
 from .flatten.piece import FlatPiece, anchor_of, carry_past_cuts, flatten_piece, inside_scale
 from .flatten.place import place
 from .registry import DEFAULT_FORCE_KIND, PROJECTIONS, REGIONS
@@ -128,11 +128,9 @@ def _restricted(entry: _Padded, cut: Cut, states: Sequence[Any], u_axis: np.ndar
     values = cut.values()
     lift = values @ uv  # NaN where a cut point's edge leaves the padded map
     faces = cut.faces
-    q = lift[faces]
-    if not np.isfinite(q).all():
+    if not np.isfinite(lift[faces]).all():
         return OUTSIDE
-    d1, d2 = q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]
-    signed = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+    signed = signed_areas(lift, faces)
     if signed.sum() < 0:  # as `flatten`: the map keeps the faces' own orientation
         lift[:, 1] = -lift[:, 1]
         signed = -signed
@@ -157,10 +155,9 @@ def _restricted(entry: _Padded, cut: Cut, states: Sequence[Any], u_axis: np.ndar
 def _scale_spread(points: np.ndarray, faces: np.ndarray, uv: np.ndarray) -> float:
     """How much a map's length scale varies over faces: the 95th over the 5th percentile of the
     square root of each face's 3D area over its (u,v) area (faces of no (u,v) area left out)."""
-    p, q = points[faces], uv[faces]
-    area3 = np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
-    d1, d2 = q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]
-    area2 = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
+    p = points[faces]
+    area3 = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    area2 = np.abs(signed_areas(uv, faces))
     ok = (area2 > 0) & (area3 > 0)
     if not ok.any():
         return np.inf

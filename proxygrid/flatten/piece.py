@@ -19,6 +19,7 @@ from .._tolerances import INSIDE_SAMPLES
 from ..cut import Cut, SplitPatch
 from ..registry import FORCE_KINDS, PROJECTIONS, REGIONS
 from ..shapes import inside_any, sample_spheres
+from .geometry import signed_areas
 from . import flatten  # the package's map: the projection asked for, its fallbacks, the last resort
 
 
@@ -132,9 +133,7 @@ def inside_scale(points: np.ndarray, faces: np.ndarray, uv: np.ndarray, shapes=N
     """
     tri = points[faces]
     a3 = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-    q = uv[faces]
-    d1, d2 = q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]
-    a2 = 0.5 * np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
+    a2 = np.abs(signed_areas(uv, faces))
     if shapes is None:
         num, den = float(a3.sum()), float(a2.sum())
         return float(np.sqrt(num / den)) if num > 0 and den > 0 else 1.0
