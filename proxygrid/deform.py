@@ -11,22 +11,13 @@ from . import budget
 from ._errors import ProxygridError
 from ._warn import emit
 from .mesh import load_mesh
-from .model import Force, Material
+from .model import Force, Material, force_list
 from .pipeline import GridOptions, check_forces_fit, static_path
 from .registry import DEFAULT_PROJECTION, DEFAULT_REGION, ProjectionName, RegionName
 from .select import prepared
 from .stats import DeformReport
 
 __all__ = ["DeformReport", "deform"]
-
-
-def _checked_forces(forces: Any) -> list[Force]:
-    if isinstance(forces, Force):
-        forces = [forces]
-    for i, f in enumerate(forces):
-        if not isinstance(f, Force):
-            raise ProxygridError(f"forces[{i}]: expected a proxygrid.Force, got {type(f).__name__}")
-    return list(forces)
 
 
 def _moved_copy(m: Any, result: Any) -> np.ndarray:
@@ -95,7 +86,7 @@ def deform(
         unmoved, a force radius beyond the deformation radius, a peak displacement beyond it.
     """
     options = GridOptions.checked(resolution, spacing, projection, region, u_axis)
-    forces = _checked_forces(forces)
+    forces = force_list(forces, ProxygridError)
     budget.check_options(options, forces)  # before the mesh is read
     m = load_mesh(mesh)
     material = Material() if material is None else material

@@ -201,3 +201,13 @@ class Material:
         return MaterialState(
             coefficients, (v["su0"], v["su1"], v["sv0"], v["sv1"]), v["yield_limit"], v["creep"]
         )
+
+
+def force_list(forces: Any, error: type[Exception] = SceneError) -> list[Force]:
+    """``forces`` (one Force, or a sequence of them) as a list; ``error`` naming the first that is not a
+    proxygrid.Force (``forces[i]``)."""
+    out = [forces] if isinstance(forces, Force) else list(forces)
+    for i, f in enumerate(out):
+        if not isinstance(f, Force):
+            raise error(f"forces[{i}]: expected a proxygrid.Force, got {type(f).__name__}")
+    return out

@@ -36,7 +36,7 @@ from ._validate import frame_number, positive_number
 from .frames import Frame, FrameArrays
 from .grid import ProxyGrid
 from .mesh import Mesh, load_mesh
-from .model import Force, ForceState, Material
+from .model import Force, ForceState, Material, force_list
 from .follow import Follow
 from .pipeline import GridOptions, build_region, check_forces_fit, static_path
 from .plastic import plastic_flow
@@ -182,10 +182,7 @@ class Scene:
         self.material = Material() if material is None else material
         if not isinstance(self.material, Material):
             raise SceneError(f"material: expected a proxygrid.Material, got {type(self.material).__name__}")
-        self.forces = [forces] if isinstance(forces, Force) else list(forces)
-        for i, f in enumerate(self.forces):
-            if not isinstance(f, Force):
-                raise SceneError(f"forces[{i}]: expected a proxygrid.Force, got {type(f).__name__}")
+        self.forces = force_list(forces)
         check_forces_fit([f.kind for f in self.forces], region)
         self.substeps = _count_substeps(self.fps, self.dt)
         self.max_substeps = budget.check_max_substeps(max_substeps, self.substeps, self.fps, self.dt)
