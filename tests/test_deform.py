@@ -200,3 +200,14 @@ def test_bad_mesh_files(tmp_path):
             deform(path, [force])
         assert path.name in str(err.value)
         assert "\n" not in str(err.value)
+
+
+def test_a_force_that_is_not_a_force_is_named():
+    import proxygrid as pg
+    from _sheets import sheet
+
+    good = pg.Force([0, 0, 0], [0, 0, -1], 1.0, 0.1, 0.3)
+    with pytest.raises(pg.ProxygridError, match=r"^forces\[1\]: expected a proxygrid.Force, got dict$"):
+        pg.deform(sheet(), [good, {"center": [0, 0, 0]}])
+    with pytest.raises(pg.SceneError, match=r"^forces\[0\]: expected a proxygrid.Force, got int$"):
+        pg.Scene(sheet(), forces=[3])
