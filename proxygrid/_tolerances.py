@@ -157,3 +157,10 @@ ND_MIN = 5000
 (`proxygrid.flatten.ordering`) rather than SuperLU's COLAMD: less fill on a large patch."""
 ND_LEAF = 32
 """Nested dissection stops at parts of this many unknowns."""
+
+COARSE_LATTICE = 2.0
+"""The conformal map at the grid's scale (`proxygrid.flatten.coarse`): its lattice's spacing, in proxy
+grid spacings."""
+COARSE_EDGES = 2.0
+"""... used where the lattice's spacing is at least this many median edge lengths of the patch (the
+mesh at least this much finer than the lattice); on coarser meshes every vertex is solved for."""

@@ -81,8 +81,8 @@ def _radii(forces: Sequence[Any]) -> list[float]:
 
 def _side(options: Any, radius: float) -> int:
     """Nodes a side of the grid of a deformation ``radius`` on a flat piece: the grid stage's own rule
-    (`proxygrid.grid.grid_size`, or `box_grid_size` for the box region)."""
-    from .grid import box_grid_size, grid_size  # grid imports this module
+    (`proxygrid.spacing.grid_size`, or `box_grid_size` for the box region)."""
+    from .spacing import box_grid_size, grid_size
 
     size = box_grid_size if REGIONS[options.region].square else grid_size
     return size(radius, options.resolution, options.spacing)[1]

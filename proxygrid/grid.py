@@ -10,7 +10,6 @@ stencil ray (`proxygrid.true_edge`); the load is read off the nodes' rest positi
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any, Sequence
 
@@ -22,12 +21,13 @@ from solver import Metric
 
 from . import budget
 from .flatten.piece import FlatPiece
-from ._tolerances import BOX_EDGE_TOL, GRID_FIT_TOL, SPHERE_EDGE_TOL
+from ._tolerances import BOX_EDGE_TOL, SPHERE_EDGE_TOL
 from .cut import Cut, SplitPatch
 from .model import ForceState
 from .registry import FORCE_KINDS, PROJECTIONS, REGIONS
 from .select import Piece
 from .shapes import distance_to_segment
+from .spacing import box_grid_size, grid_size
 from .topology import border_edges, border_loops, vertex_normals
 from .surface_metric import node_metric
 from .true_edge import Lift, edge_fractions
@@ -116,30 +116,6 @@ class ProxyGrid:
             along = direction[hit] if np.ndim(direction) == 3 else direction
             f[hit] += s.magnitude * weight[hit][:, None] * along
         return f
-
-def grid_size(half_width: float, resolution: int | None, spacing: float | None) -> tuple[float, int]:
-    """(h, nodes per side) for a square of half-width ``half_width`` plus one node on every side.
-
-    With ``resolution`` nodes per side, h = 2 W / (resolution - 3). With ``spacing`` h, the node count
-    is odd so that a node sits on the center: 2 ceil(W / h) + 3.
-    """
-    if spacing is not None:
-        h = float(spacing)
-        return h, 2 * int(math.ceil(half_width / h - GRID_FIT_TOL)) + 3
-    return 2.0 * half_width / (resolution - 3), int(resolution)
-
-
-def box_grid_size(radius: float, resolution: int | None, spacing: float | None) -> tuple[float, int]:
-    """(h, nodes per side) of the box region: the square [-R, R]^2 itself, its border the fixed ring.
-
-    With ``resolution`` n, h = 2 R / (n - 1); with ``spacing`` h, the square grows to the next whole
-    number of steps, 2 ceil(R / h) + 1 nodes, so a node sits on the center.
-    """
-    if spacing is not None:
-        h = float(spacing)
-        return h, 2 * int(math.ceil(radius / h - GRID_FIT_TOL)) + 1
-    return 2.0 * radius / (resolution - 1), int(resolution)
-
 
 def _surface_at(x: np.ndarray, uv: np.ndarray, faces: np.ndarray, points: np.ndarray):
     """(Location, (len(x), 3) rest positions): (u,v) points lifted to the surface through the

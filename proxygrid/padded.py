@@ -60,9 +60,10 @@ class PaddedMaps:
         computed on the part inside)."""
         return not REGIONS[self.region].square and PROJECTIONS[self.projection].cut
 
-    def flat_for(self, cut: Cut, states: Sequence[Any]) -> FlatPiece | None:
+    def flat_for(self, cut: Cut, states: Sequence[Any], detail: float | None = None) -> FlatPiece | None:
         """The cut region's `FlatPiece` read off a padded map (made first when none holds the
-        region); None where this does not apply (the caller flattens the region itself)."""
+        region, resolving ``detail``, the grid's spacing); None where this does not apply (the
+        caller flattens the region itself)."""
         if not self.applies() or cut.split is None:
             return None
         self._clock += 1
@@ -75,7 +76,7 @@ class PaddedMaps:
             if flat == DISTORTED:  # a map that holds the region but spreads it unevenly: flatten it itself
                 entry.used = self._clock
                 return None
-        entry = self._make(cut, states)
+        entry = self._make(cut, states, detail)
         if entry is None:
             return None
         entry.used = self._clock
@@ -83,7 +84,7 @@ class PaddedMaps:
         flat = _restricted(entry, cut, states, self.u_axis)
         return flat if isinstance(flat, FlatPiece) else None
 
-    def _make(self, cut: Cut, states: Sequence[Any]) -> _Padded | None:
+    def _make(self, cut: Cut, states: Sequence[Any], detail: float | None) -> _Padded | None:
         """A padded map about the forces, wide enough for the region's every shape."""
         center = anchor_of(states, cut.shapes)
         radius = max(s.deform_radius for s in states)
@@ -104,7 +105,7 @@ class PaddedMaps:
         try:
             padded = cut_piece(self.prep, best, selection.shapes, projection=self.projection, region=self.region)
             flat = flatten_piece(padded, [ball], projection=self.projection, region=self.region,
-                                 u_axis=self.u_axis)
+                                 u_axis=self.u_axis, detail=detail)
         except ProxygridError:  # the padded patch folds or is singular: the region is flattened itself
             return None
         uv = flat.lift_uv[: padded.n_real].copy()

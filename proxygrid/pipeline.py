@@ -29,6 +29,7 @@ from .follow import Follow, Surface, attach_all, on_solved, sits_on
 from ._validate import choice, direction_vector, first_unfit_force, resolution_or_spacing
 from .cut import cut_piece
 from .grid import ProxyGrid, build_grid
+from .spacing import box_grid_size, grid_size
 from .registry import DEFAULT_PROJECTION, DEFAULT_REGION, REGIONS, projection_names
 from .select import Piece, PreparedMesh, group_forces, select, split_at_folds
 from .solve import needs_solve, solve_static
@@ -59,6 +60,17 @@ class GridOptions:
 
     def with_spacing(self, spacing: float) -> GridOptions:
         return replace(self, resolution=None, spacing=float(spacing))
+
+    def detail(self, states: Sequence[Any]) -> float:
+        """The grid spacing to expect for the forces' region, before it is flattened: the spacing,
+        or the deformation radius's share of ``resolution`` (`grid_size`, `box_grid_size`; a capsule's
+        grid is wider, so coarser: this is the finer bound). The length the map must resolve."""
+        if self.spacing is not None:
+            return float(self.spacing)
+        radius = max(s.deform_radius for s in states)
+        if REGIONS[self.region].square:
+            return box_grid_size(radius, self.resolution, None)[0]
+        return grid_size(radius, self.resolution, None)[0]
 
 
 def check_forces_fit(kinds: Sequence[str], region: str) -> None:
@@ -170,10 +182,11 @@ def _solve_alone(prep: PreparedMesh, piece: Piece, selection: Any, states: Seque
     t = time.perf_counter()
     try:
         cut = cut_piece(prep, piece, selection.shapes, projection=options.projection, region=options.region)
-        flat = None if maps is None else maps.flat_for(cut, states)
+        detail = options.detail(states)
+        flat = None if maps is None else maps.flat_for(cut, states, detail)
         if flat is None:
             flat = flatten_piece(cut, states, projection=options.projection, region=options.region,
-                                 u_axis=options.u_axis)
+                                 u_axis=options.u_axis, detail=detail)
         t = _add(timings, "projection", t)
         proxy = build_grid(cut, flat, states, region=options.region, resolution=options.resolution,
                            spacing=options.spacing)

@@ -3,7 +3,8 @@
 The command line, scene files, validation and error messages read their names, defaults and
 properties from here (as trimesh's exchange loaders or pyvista's readers by extension). To add a
 projection: write its flattener in a module of ``proxygrid.flatten`` (a function
-``(patch, center, spheres) -> (k, 2) uv``, or None where it does not apply) and add one
+``(patch, center, spheres, detail) -> (k, 2) uv``, or None where it does not apply; ``detail``
+(the grid spacing, or None) may be ignored) and add one
 `Projection` entry below. To add a force kind: write a module in ``proxygrid.forces`` with the
 kind's shape and load (see ``proxygrid.forces.point``) and add one `ForceKind` entry.
 
@@ -36,7 +37,7 @@ class Projection:
     """A (u,v) flattening of a piece (DESIGN.md step 2), as the pipeline and the CLI see it."""
 
     name: str
-    #: "module:function" of the map, resolved when first used: ``(patch, center, spheres) ->
+    #: "module:function" of the map, resolved when first used: ``(patch, center, spheres, detail) ->
     #: (k, 2) uv``, or None where the map does not apply (the next one is tried).
     flattener: str
     #: A sphere region's map is scaled so that the part of the surface inside keeps its area (the

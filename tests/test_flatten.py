@@ -246,23 +246,23 @@ def test_a_folded_map_is_never_used(monkeypatch):
 
     # The conformal map folds: the boundary-first one is used; when that folds too, the planar one.
     monkeypatch.setattr(lscm_mod, "conformal_uv",
-                        lambda patch, center, spheres: fold(real(patch, lscm_mod.default_pins(patch))))
+                        lambda patch, center, spheres, detail=None: fold(real(patch, lscm_mod.default_pins(patch))))
     e = flatten(v, faces, center=center)
     assert e.method == "boundary-first" and not e.flipped.any()
     monkeypatch.setattr(boundary_first_mod, "boundary_first_uv",
-                        lambda patch, center, spheres: fold(real(patch, lscm_mod.default_pins(patch))))
+                        lambda patch, center, spheres, detail=None: fold(real(patch, lscm_mod.default_pins(patch))))
     f = flatten(v, faces, center=center)
     assert isinstance(f, Flattening)
     assert f.method == "planar" and not f.flipped.any()
     # Both fold: the mean-value embedding, which cannot fold, is the last resort.
-    monkeypatch.setattr(planar_mod, "planar_uv", lambda patch, center, spheres: fold(real(patch, (0, 1))))
+    monkeypatch.setattr(planar_mod, "planar_uv", lambda patch, center, spheres, detail=None: fold(real(patch, (0, 1))))
     g = flatten(v, faces, center=center)
     assert g.method == "mean-value" and not g.flipped.any()
     np.testing.assert_allclose(_signed_areas(g.uv, faces).sum(), _area3(v, faces).sum(),
                                rtol=1e-9)
     # Every map folds: the patch is reported, with the counts.
     monkeypatch.setattr(mean_value_mod, "mean_value_uv",
-                        lambda patch, center, spheres: fold(real(geometry_mod.patch_geometry(patch.points,
+                        lambda patch, center, spheres, detail=None: fold(real(geometry_mod.patch_geometry(patch.points,
                                                                                              patch.faces), (0, 1))))
     with pytest.raises(ProxygridError, match="folds.*conformal map flips"):
         flatten(v, faces, center=center)
@@ -375,7 +375,7 @@ def test_method_names_and_order_come_from_the_registry(monkeypatch):
         flatten(v, faces, center=v.mean(axis=0), method="spectral")
     assert str(info.value) == f"method: expected one of {selectable}, got 'spectral'"
     # a map that does not apply (None) hands over to the next one in the registry's order
-    monkeypatch.setattr(lscm_mod, "conformal_uv", lambda patch, center, spheres: None)
+    monkeypatch.setattr(lscm_mod, "conformal_uv", lambda patch, center, spheres, detail=None: None)
     f = flatten(v, faces, center=v.mean(axis=0))
     assert f.method == flatten_order("conformal")[1].name == "boundary-first" and not f.flipped.any()
 
@@ -410,12 +410,12 @@ def test_a_map_whose_border_crosses_itself_is_not_one_to_one():
 
 def test_an_overlapping_map_is_refused_like_a_fold(monkeypatch):
     v, f = _strip()
-    monkeypatch.setattr(lscm_mod, "conformal_uv", lambda patch, center, spheres: _coiled(patch.points, 40))
+    monkeypatch.setattr(lscm_mod, "conformal_uv", lambda patch, center, spheres, detail=None: _coiled(patch.points, 40))
     out = flatten(v, f, center=v.mean(axis=0))
     assert out.method == flatten_order("conformal")[1].name and geometry_mod.border_crossings(out.uv, f) == 0
     for name in ("boundary_first_uv", "planar_uv"):
         mod = boundary_first_mod if name.startswith("boundary") else planar_mod
-        monkeypatch.setattr(mod, name, lambda patch, center, spheres: _coiled(patch.points, 40))
-    monkeypatch.setattr(mean_value_mod, "mean_value_uv", lambda patch, center, spheres: _coiled(patch.points, 40))
+        monkeypatch.setattr(mod, name, lambda patch, center, spheres, detail=None: _coiled(patch.points, 40))
+    monkeypatch.setattr(mean_value_mod, "mean_value_uv", lambda patch, center, spheres, detail=None: _coiled(patch.points, 40))
     with pytest.raises(ProxygridError, match="conformal map overlaps itself"):
         flatten(v, f, center=v.mean(axis=0))

@@ -2,7 +2,7 @@
 
 Step 2 of "from mesh to grid and back": each connected piece of the deformed patch gets (u, v)
 coordinates so that the PDE can be solved on a regular proxy grid. One module per map, each
-registered in `proxygrid.registry.PROJECTIONS` as ``(patch, center, spheres) -> (k, 2) uv``:
+registered in `proxygrid.registry.PROJECTIONS` as ``(patch, center, spheres, detail) -> (k, 2) uv``:
 `lscm` (the conformal map), `planar`, `boundary_first` and `mean_value` (the last resort);
 `geometry` holds the patch's shared geometry and `place` the placement.
 
@@ -163,14 +163,14 @@ def _one_oriented_piece(faces: np.ndarray) -> np.ndarray:
 
 
 def _first_unfolded(
-    patch: PatchGeometry, method: str, center: np.ndarray, spheres: Spheres | None
+    patch: PatchGeometry, method: str, center: np.ndarray, spheres: Spheres | None, detail: float | None = None
 ) -> tuple[np.ndarray, np.ndarray, str]:
     """The first map of `flatten_order` (method) that flips no face of nonzero area and whose border
     does not cross itself (so it is one-to-one): its (k, 2) uv (reflected to preserve the faces'
     orientation), flipped faces and name."""
     folds: dict[str, str] = {}
     for entry in flatten_order(method):
-        uv = entry.flatten_function()(patch, center, spheres)
+        uv = entry.flatten_function()(patch, center, spheres, detail)
         if uv is None:  # the map does not apply to this patch
             continue
         signed = signed_areas(uv, patch.faces)
@@ -197,6 +197,7 @@ def flatten(
     method: ProjectionName = DEFAULT_PROJECTION,
     u_axis=None,
     spheres=None,
+    detail: float | None = None,
 ) -> Flattening:
     """Flatten one connected piece of a patch, centred on a point and turned to an axis.
 
@@ -234,6 +235,10 @@ def flatten(
         of the spheres (its log scale factor is 0 there) and is not rescaled, so the map of the part
         inside does not depend on how far the patch's outer ring of faces reaches. Without them,
         lengths are kept along the patch's border and the map is scaled to the 3D area.
+    detail : float, optional
+        The length the map has to resolve: the proxy grid's spacing. Where the mesh's edges are much
+        shorter (COARSE_EDGES times, `proxygrid.flatten.coarse`), the conformal map is computed at
+        that scale, with a system whose size the grid sets, not the mesh. Default: every vertex.
 
     Returns
     -------
@@ -257,7 +262,9 @@ def flatten(
     sph = None if spheres is None else as_spheres(spheres)
     oriented = _one_oriented_piece(f)
     patch = patch_geometry(v, oriented)
-    uv, flips, name = _first_unfolded(patch, method, c, sph)
+    if detail is not None and not (np.isfinite(detail) and detail > 0):
+        raise ProxygridError(f"detail: expected a positive length, got {detail!r}")
+    uv, flips, name = _first_unfolded(patch, method, c, sph, None if detail is None else float(detail))
     normal = mean_normal(patch)
     at = place(patch, uv, c, normal, axis)
     return Flattening(scatter(patch, len(v), at.uv), oriented, normal, at.u_dir, at.v_dir, flips, name,

@@ -52,7 +52,7 @@ def as_spheres(spheres) -> Spheres:
     return Spheres(c, r)
 
 
-def boundary_first_uv(patch: PatchGeometry, center, spheres: Spheres | None) -> np.ndarray:
+def boundary_first_uv(patch: PatchGeometry, center, spheres: Spheres | None, detail: float | None = None) -> np.ndarray:
     """(k, 2) the boundary-first map where it applies and does not fold, else the LSCM (the
     registry's flattener).
 
@@ -60,17 +60,19 @@ def boundary_first_uv(patch: PatchGeometry, center, spheres: Spheres | None) -> 
     ----------
     patch : PatchGeometry
     center
-        Unused.
+        For the LSCM fallback at the grid's scale only.
     spheres : Spheres or None
         With them, lengths are kept where the surface leaves the spheres and the map is not
         rescaled; without, lengths are kept on the patch's border and the map is scaled to the 3D
         area.
+    detail : float, optional
+        The grid's spacing, for the LSCM fallback (`proxygrid.flatten.lscm.lscm_uv`).
     """
     uv = bff_uv(patch, spheres)
     if uv is not None:
         if not flipped(signed_areas(uv, patch.faces)).any():
             return uv
-    return lscm_uv(patch, default_pins(patch))
+    return lscm_uv(patch, default_pins(patch), detail, center)
 
 
 def _spd_lu(a: sp.spmatrix):

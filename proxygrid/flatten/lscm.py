@@ -12,16 +12,18 @@ from ..registry import PROJECTIONS
 from ..topology import face_adjacency, n_pieces
 from .._tolerances import ND_MIN
 from .ordering import nested_dissection
-from .geometry import PatchGeometry, prepare, scatter, sign_fix, signed_areas
+from . import coarse
+from .geometry import PatchGeometry, flipped, prepare, scatter, sign_fix, signed_areas
 
 #: The registry's name of this map, for its messages.
 _NAME = next(p.name for p in PROJECTIONS.values() if p.flattener.partition(":")[0] == __name__)
 
 
-def conformal_uv(patch: PatchGeometry, center=None, spheres=None) -> np.ndarray:
-    """The registry's conformal flattener: `lscm_uv` (k, 2) with the `default_pins`; the center and
-    the spheres do not enter. Raises ProxygridError as `lscm_uv` does."""
-    return lscm_uv(patch, default_pins(patch))
+def conformal_uv(patch: PatchGeometry, center=None, spheres=None, detail: float | None = None) -> np.ndarray:
+    """The registry's conformal flattener: `lscm_uv` (k, 2) with the `default_pins`, at the scale of
+    ``detail`` (the grid's spacing) where the mesh is much finer (about ``center``); the spheres do
+    not enter. Raises ProxygridError as `lscm_uv` does."""
+    return lscm_uv(patch, default_pins(patch), detail, center)
 
 
 def default_pins(patch: PatchGeometry) -> tuple[int, int]:
@@ -75,9 +77,15 @@ def _coefficients(patch: PatchGeometry) -> np.ndarray:
     return coef
 
 
-def lscm_uv(patch: PatchGeometry, pins: tuple[int, int]) -> np.ndarray:
+def lscm_uv(patch: PatchGeometry, pins: tuple[int, int], detail: float | None = None, center=None) -> np.ndarray:
     """(k, 2) the LSCM with pins[0] at (0, 0) and pins[1] at (|p1 - p0|, 0), then scaled about the
     origin to the 3D area.
+
+    With ``detail`` (the proxy grid's spacing) on a patch whose edges are much shorter than it
+    (`proxygrid.flatten.coarse.worth_it`), the map is sought among maps bilinear on a lattice of
+    about that spacing (`proxygrid.flatten.coarse`; its provisional map about the vertex nearest
+    ``center``): the same energy, a system the grid's size; the full system is solved where that
+    map cannot be made or flips a face.
 
     Raises
     ------
@@ -87,16 +95,37 @@ def lscm_uv(patch: PatchGeometry, pins: tuple[int, int]) -> np.ndarray:
     pts, fc = patch.points, patch.faces
     k, m = len(pts), len(fc)
     coef = _coefficients(patch)
-    # The residual is complex-linear in U = u + i v: one complex unknown per vertex, the two
-    # pinned ones numbered last. The normal matrix is Hermitian positive definite.
-    col = np.empty(k, dtype=np.int64)
+    # The residual is complex-linear in U = u + i v: one complex unknown per vertex.
+    a = sp.csc_matrix((coef.ravel(), (np.repeat(np.arange(m), 3), fc.ravel())), shape=(m, k))
+    zz = None
+    if coarse.worth_it(patch, detail):
+        zz = coarse.coarse_solve(a, patch, pins, detail, center)
+        if zz is not None and np.count_nonzero(flipped(signed_areas(_uv(zz), fc)) & ~patch.degenerate):
+            zz = None  # the lattice's map folds where the mesh does something finer than it
+    if zz is None:
+        zz = _full_solve(a, patch, pins)
+    uv = _uv(zz)
+    if not np.isfinite(uv).all():
+        raise ProxygridError(f"faces: the {_NAME} map is not finite (degenerate patch)")
+    signed = signed_areas(uv, fc).sum()
+    if not abs(signed) > 0:
+        raise ProxygridError(f"faces: the {_NAME} map collapsed to zero area")
+    return uv * np.sqrt(patch.area.sum() / abs(signed))
+
+
+def _uv(z: np.ndarray) -> np.ndarray:
+    return np.column_stack([z.real, z.imag])
+
+
+def _full_solve(a: sp.csc_matrix, patch: PatchGeometry, pins: tuple[int, int]) -> np.ndarray:
+    """(k,) complex U at every vertex: the LSCM's normal equations for all of them, the two pinned
+    ones numbered last. The normal matrix is Hermitian positive definite."""
+    pts = patch.points
+    k = len(pts)
     free = np.ones(k, dtype=bool)
     free[list(pins)] = False
-    col[free] = np.arange(k - 2)
-    col[list(pins)] = [k - 2, k - 1]
-    a = sp.csc_matrix(
-        (coef.ravel(), (np.repeat(np.arange(m), 3), col[fc].ravel())), shape=(m, k)
-    )
+    order = np.concatenate([np.flatnonzero(free), list(pins)])
+    a = a[:, order]
     a_free, a_pin = a[:, : k - 2], a[:, k - 2 :]
     d = float(np.linalg.norm(pts[pins[1]] - pts[pins[0]]))
     z_pin = np.array([0.0, d], dtype=np.complex128)
@@ -112,13 +141,7 @@ def lscm_uv(patch: PatchGeometry, pins: tuple[int, int]) -> np.ndarray:
     zz = np.empty(k, dtype=np.complex128)
     zz[free] = z
     zz[list(pins)] = z_pin
-    uv = np.column_stack([zz.real, zz.imag])
-    if not np.isfinite(uv).all():
-        raise ProxygridError(f"faces: the {_NAME} map is not finite (degenerate patch)")
-    signed = signed_areas(uv, fc).sum()
-    if not abs(signed) > 0:
-        raise ProxygridError(f"faces: the {_NAME} map collapsed to zero area")
-    return uv * np.sqrt(patch.area.sum() / abs(signed))
+    return zz
 
 
 def _solve(lhs: sp.csc_matrix, rhs: np.ndarray, points: np.ndarray) -> np.ndarray:

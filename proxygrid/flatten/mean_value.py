@@ -20,7 +20,7 @@ from ..topology import border_halfedges, border_loops, cycle_order
 from .geometry import PatchGeometry
 
 
-def mean_value_uv(patch: PatchGeometry, center, spheres=None) -> np.ndarray:
+def mean_value_uv(patch: PatchGeometry, center, spheres=None, detail=None) -> np.ndarray:
     """(k, 2) the mean-value embedding of the patch (the registry's flattener, the last resort).
 
     Parameters
@@ -28,7 +28,7 @@ def mean_value_uv(patch: PatchGeometry, center, spheres=None) -> np.ndarray:
     patch : PatchGeometry
     center : (3,) float
         The force center: it picks the outer loop (see `mean_value_embedding`).
-    spheres
+    spheres, detail
         Unused.
     """
     return mean_value_embedding(patch.points, patch.faces, center)

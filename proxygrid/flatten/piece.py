@@ -73,14 +73,17 @@ def _balls(states: Sequence[Any], shapes, region: str):
 
 
 def flatten_piece(
-    cut: Cut, states: Sequence[Any], *, projection: str, region: str, u_axis: np.ndarray | None
+    cut: Cut, states: Sequence[Any], *, projection: str, region: str, u_axis: np.ndarray | None,
+    detail: float | None = None,
 ) -> FlatPiece:
-    """Stage 3: the cut piece in (u,v), centred on the forces, u along ``u_axis``."""
+    """Stage 3: the cut piece in (u,v), centred on the forces, u along ``u_axis``, resolving
+    ``detail`` (the grid's spacing; see `proxygrid.flatten.flatten`)."""
     anchor = anchor_of(states, cut.shapes)
     # a piece cut at the region's edge has its border there already: a map that keeps lengths
     # (boundary-first, as a fallback) keeps them along that border, with no spheres to find it
     spheres = _balls(states, cut.shapes, region) if cut.split is None else None
-    fl = flatten(cut.points, cut.faces, center=anchor, method=projection, u_axis=u_axis, spheres=spheres)
+    fl = flatten(cut.points, cut.faces, center=anchor, method=projection, u_axis=u_axis, spheres=spheres,
+                 detail=detail)
     uv = fl.uv
     scaled = PROJECTIONS[fl.method].area_scaled
     n = cut.n_real

@@ -7,7 +7,7 @@ import numpy as np
 from .geometry import PatchGeometry, orient_normal, plane_fit, prepare, scatter, sign_fix
 
 
-def planar_uv(patch: PatchGeometry, center=None, spheres=None) -> np.ndarray:
+def planar_uv(patch: PatchGeometry, center=None, spheres=None, detail=None) -> np.ndarray:
     """The registry's planar flattener: (k, 2) coordinates of the patch's points in its fitted plane
     (see `planar`); the center and the spheres do not enter."""
     centroid, vecs = plane_fit(patch)

@@ -1,0 +1,169 @@
+"""The conformal map at the grid's scale (issue 16): the LSCM over maps bilinear on a lattice.
+
+The plate is solved on a proxy grid of spacing h, so the map only has to be right at that scale; on a
+mesh much finer than the grid, solving the LSCM for every vertex spends most of the deform's time on
+detail the grid never sees. Here the patch gets a provisional map first, the chord-azimuthal map
+about its middle (each point at its 3D distance from the middle vertex, in the direction of its
+tangent offset: on a sphere, Lambert's equal-area map, one-to-one up to the antipode; on a plane,
+the identity), a square lattice of spacing about h is laid over it, and the map sought is the
+bilinear interpolant of unknowns at the lattice's nodes. Its conformal energy is still the fine
+mesh's own, summed over every face (a Galerkin restriction, P^T N P with P the bilinear weights), so
+the fine triangles' shapes and the border enter exactly; only the freedom is the lattice's. The
+system has one unknown per lattice node near the patch, whatever the mesh's density; building it is
+one pass over the faces.
+
+The two pins of the LSCM become two lattice nodes: any two distinct nodes fix the similarity the
+energy leaves free, and the map is placed and scaled afterwards anyway.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.linalg import cho_solve_banded, cholesky_banded
+
+from .._tolerances import COARSE_EDGES, COARSE_LATTICE
+from .geometry import PatchGeometry, flipped, signed_areas
+
+
+def worth_it(patch: PatchGeometry, detail: float | None) -> bool:
+    """Whether the lattice is much coarser than the mesh: its spacing (``detail`` times COARSE_LATTICE)
+    at least COARSE_EDGES median edge lengths."""
+    if detail is None or not detail > 0:
+        return False
+    fc = patch.faces
+    e = patch.points[fc[:, 1]] - patch.points[fc[:, 0]]
+    edge = float(np.median(np.sqrt(np.einsum("ij,ij->i", e, e))))
+    return COARSE_LATTICE * detail >= COARSE_EDGES * edge
+
+
+def provisional_map(patch: PatchGeometry, center) -> np.ndarray | None:
+    """(k, 2) a one-to-one map of the patch to lay the lattice on, or None: the first of the
+    chord-azimuthal maps about the vertex nearest ``center`` (default: the patch's area centroid),
+    on the tangent plane there (`_azimuthal`) and on the sphere fitted to the patch (`_on_sphere`),
+    that flips no face of nonzero area."""
+    pts, fc = patch.points, patch.faces
+    if center is None:
+        center = (patch.area / patch.area.sum()) @ pts[fc].mean(axis=1)
+    pole = int(np.argmin(np.einsum("ij,ij->i", pts - center, pts - center)))
+    for make in (_azimuthal, _on_sphere):
+        u0 = make(patch, pole)
+        if u0 is None:
+            continue
+        signed = signed_areas(u0, fc)
+        if signed.sum() < 0:
+            signed = -signed
+        if not np.count_nonzero(flipped(signed) & ~patch.degenerate):
+            return u0
+    return None
+
+
+def _chord_map(d: np.ndarray, axis: np.ndarray, length: float = 1.0) -> np.ndarray:
+    """(k, 2) offsets ``d`` (k, 3) from the pole, each at its length times ``length``, in the
+    direction of its part across the unit ``axis``."""
+    e1 = np.cross(axis, np.eye(3)[np.argmin(np.abs(axis))])
+    e1 /= np.linalg.norm(e1)
+    t = np.column_stack([d @ e1, d @ np.cross(axis, e1)])
+    tl = np.sqrt(np.einsum("ij,ij->i", t, t))
+    chord = length * np.sqrt(np.einsum("ij,ij->i", d, d))
+    return t * np.divide(chord, tl, out=np.ones_like(tl), where=tl > 0)[:, None]
+
+
+def _azimuthal(patch: PatchGeometry, pole: int) -> np.ndarray | None:
+    """Each point at its 3D distance from the pole, in the direction of its offset on the tangent
+    plane of the faces near the pole (within a quarter of the patch's reach): the identity on a
+    plane, Lambert's equal-area map on a sphere."""
+    pts, fc = patch.points, patch.faces
+    cen = pts[fc].mean(axis=1) - pts[pole]
+    reach = np.sqrt(np.einsum("ij,ij->i", cen, cen))
+    normal = patch.cross[reach <= 0.25 * reach.max()].sum(axis=0)
+    size = np.linalg.norm(normal)
+    return _chord_map(pts - pts[pole], normal / size) if size > 0 else None
+
+
+def _on_sphere(patch: PatchGeometry, pole: int) -> np.ndarray | None:
+    """Each point's direction from the center of the sphere fitted to the patch (least squares,
+    weighted by area), mapped by Lambert's equal-area map about the pole's: one-to-one on a patch
+    that each ray from that center crosses once (a head, a limb seen from inside it)."""
+    pts, fc = patch.points, patch.faces
+    w = np.zeros(len(pts))
+    for c in range(3):
+        np.add.at(w, fc[:, c], patch.area)
+    sw = np.sqrt(w)
+    lhs = np.column_stack([2 * pts, np.ones(len(pts))]) * sw[:, None]
+    sol = np.linalg.lstsq(lhs, np.einsum("ij,ij->i", pts, pts) * sw, rcond=None)[0]
+    c = sol[:3]
+    rho2 = sol[3] + c @ c
+    if not (np.isfinite(rho2) and rho2 > 0):
+        return None
+    ray = pts - c
+    ray /= np.maximum(np.sqrt(np.einsum("ij,ij->i", ray, ray)), np.finfo(float).tiny)[:, None]
+    return _chord_map(ray - ray[pole], ray[pole], float(np.sqrt(rho2)))
+
+
+def bilinear_weights(u0: np.ndarray, spacing: float) -> tuple[sp.csr_matrix, np.ndarray]:
+    """(P, nodes): P (k, m) the bilinear weights of each point on the lattice of ``spacing`` over the
+    points' bounding box, on the m nodes any point uses; nodes (m, 2) those nodes' positions."""
+    lo = u0.min(axis=0)
+    g = (u0 - lo) / spacing
+    cells = np.maximum(np.ceil(g.max(axis=0)).astype(np.int64), 1)
+    ij = np.minimum(np.floor(g).astype(np.int64), cells - 1)
+    a = g - ij
+    nx = cells[0] + 1
+    base = ij[:, 0] + nx * ij[:, 1]
+    cols = np.column_stack([base, base + 1, base + nx, base + nx + 1])
+    vals = np.column_stack([(1 - a[:, 0]) * (1 - a[:, 1]), a[:, 0] * (1 - a[:, 1]),
+                            (1 - a[:, 0]) * a[:, 1], a[:, 0] * a[:, 1]])
+    used = np.zeros(nx * (cells[1] + 1), dtype=bool)
+    used[cols.ravel()] = True
+    compact = np.cumsum(used) - 1
+    node = np.flatnonzero(used)
+    k = len(u0)
+    p = sp.csr_matrix((vals.ravel(), compact[cols].ravel(), np.arange(0, 4 * k + 1, 4)), shape=(k, len(node)))
+    xy = lo + spacing * np.column_stack([node % nx, node // nx])
+    return p, xy
+
+
+def coarse_solve(a: sp.csc_matrix, patch: PatchGeometry, pins: tuple[int, int], detail: float,
+                 center=None) -> np.ndarray | None:
+    """(k,) complex U = u + i v at every vertex: the minimizer of |a U|^2 (a, the LSCM's (m, k)
+    complex residual matrix) over U bilinear on the lattice, two of its nodes pinned near ``pins``
+    at 0 and |p1 - p0|; None where no provisional map is one-to-one, the lattice cannot hold two
+    pins or its system is not positive definite."""
+    u0 = provisional_map(patch, center)
+    if u0 is None:
+        return None
+    p, _ = bilinear_weights(u0, COARSE_LATTICE * detail)
+    # the node each pinned vertex leans on most
+    rows = p[list(pins)].toarray()
+    pn = [int(np.argmax(r)) for r in rows]
+    if pn[0] == pn[1]:
+        return None
+    m = p.shape[1]
+    fine = (a.conj().T @ a).tocsr()
+    normal = (p.T @ (fine @ p)).tocsr()
+    free = np.ones(m, dtype=bool)
+    free[pn] = False
+    d = float(np.linalg.norm(patch.points[pins[1]] - patch.points[pins[0]]))
+    z_pin = np.array([0.0, d], dtype=np.complex128)
+    rhs = -(normal[free][:, pn] @ z_pin)
+    w = np.empty(m, dtype=np.complex128)
+    try:
+        w[free] = _banded_solve(normal[free][:, free], rhs)
+    except np.linalg.LinAlgError:
+        return None
+    w[pn] = z_pin
+    return p @ w
+
+
+def _banded_solve(lhs: sp.spmatrix, rhs: np.ndarray) -> np.ndarray:
+    """lhs x = rhs for a Hermitian positive definite lhs, by banded Cholesky in its own order (the
+    lattice's rows: a band about two rows of nodes wide). LinAlgError if not positive definite."""
+    coo = sp.coo_matrix(lhs)
+    up = coo.row <= coo.col
+    r, c, v = coo.row[up], coo.col[up], coo.data[up]
+    band = int((c - r).max()) if r.size else 0
+    ab = np.zeros((band + 1, lhs.shape[0]), dtype=np.complex128)
+    ab[band + r - c, c] = v
+    factor = cholesky_banded(ab, lower=False, check_finite=False)
+    return cho_solve_banded((factor, False), rhs, check_finite=False)
