@@ -164,3 +164,7 @@ grid spacings."""
 COARSE_EDGES = 2.0
 """... used where the lattice's spacing is at least this many median edge lengths of the patch (the
 mesh at least this much finer than the lattice); on coarser meshes every vertex is solved for."""
+COARSE_ENERGY = 1e-3
+"""... and kept where its conformal energy per unit of its area is at most this (the full LSCM of a
+smooth patch: 1e-6 to 3e-4; the lattice's on caps up to 130 degrees: 5e-6 to 3e-4; on a bunny region
+the lattice could not follow, 1.4e-2)."""

@@ -416,6 +416,7 @@ def test_an_overlapping_map_is_refused_like_a_fold(monkeypatch):
     for name in ("boundary_first_uv", "planar_uv"):
         mod = boundary_first_mod if name.startswith("boundary") else planar_mod
         monkeypatch.setattr(mod, name, lambda patch, center, spheres, detail=None: _coiled(patch.points, 40))
-    monkeypatch.setattr(mean_value_mod, "mean_value_uv", lambda patch, center, spheres, detail=None: _coiled(patch.points, 40))
+    monkeypatch.setattr(mean_value_mod, "mean_value_uv",
+                        lambda patch, center, spheres, detail=None: _coiled(patch.points, 40))
     with pytest.raises(ProxygridError, match="conformal map overlaps itself"):
         flatten(v, f, center=v.mean(axis=0))

@@ -22,19 +22,25 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.linalg import cho_solve_banded, cholesky_banded
 
-from .._tolerances import COARSE_EDGES, COARSE_LATTICE
+from .._tolerances import COARSE_EDGES, COARSE_ENERGY, COARSE_LATTICE
+from ..topology import border_edges
 from .geometry import PatchGeometry, flipped, signed_areas
 
 
 def worth_it(patch: PatchGeometry, detail: float | None) -> bool:
-    """Whether the lattice is much coarser than the mesh: its spacing (``detail`` times COARSE_LATTICE)
-    at least COARSE_EDGES median edge lengths."""
+    """Whether the patch is a disk (one border, no hole: a hole's border is free to move on its own,
+    which no lattice map can follow) and the lattice much coarser than the mesh: its spacing
+    (``detail`` times COARSE_LATTICE) at least COARSE_EDGES median edge lengths."""
     if detail is None or not detail > 0:
         return False
     fc = patch.faces
     e = patch.points[fc[:, 1]] - patch.points[fc[:, 0]]
     edge = float(np.median(np.sqrt(np.einsum("ij,ij->i", e, e))))
-    return COARSE_LATTICE * detail >= COARSE_EDGES * edge
+    if COARSE_LATTICE * detail < COARSE_EDGES * edge:
+        return False
+    # Euler characteristic V - E + F with E = (3 F + border edges) / 2: 1 for a disk
+    border = len(border_edges(fc, len(patch.points)))
+    return 2 * len(patch.points) - len(fc) - border == 2
 
 
 def provisional_map(patch: PatchGeometry, center) -> np.ndarray | None:
@@ -127,33 +133,58 @@ def bilinear_weights(u0: np.ndarray, spacing: float) -> tuple[sp.csr_matrix, np.
 def coarse_solve(a: sp.csc_matrix, patch: PatchGeometry, pins: tuple[int, int], detail: float,
                  center=None) -> np.ndarray | None:
     """(k,) complex U = u + i v at every vertex: the minimizer of |a U|^2 (a, the LSCM's (m, k)
-    complex residual matrix) over U bilinear on the lattice, two of its nodes pinned near ``pins``
-    at 0 and |p1 - p0|; None where no provisional map is one-to-one, the lattice cannot hold two
-    pins or its system is not positive definite."""
+    complex residual matrix) over U bilinear on the lattice, with U at the two ``pins`` held at 0
+    and |p1 - p0| as in the full LSCM; None where no provisional map is one-to-one, the two pins
+    share a lattice node or the system is not positive definite.
+
+    The pins hold vertices, not nodes: a node that the patch barely reaches would carry the map's
+    scale at no cost in energy, and the map would shrink to nothing elsewhere."""
     u0 = provisional_map(patch, center)
     if u0 is None:
         return None
     p, _ = bilinear_weights(u0, COARSE_LATTICE * detail)
-    # the node each pinned vertex leans on most
-    rows = p[list(pins)].toarray()
-    pn = [int(np.argmax(r)) for r in rows]
-    if pn[0] == pn[1]:
-        return None
     m = p.shape[1]
+    rows = p[list(pins)].toarray()  # (2, m): each pin's four weights
+    if np.count_nonzero(rows[0] * rows[1]):
+        return None
+    lean = np.argmax(rows, axis=1)  # each pin's heaviest node, solved for from the pin's value
+    d = float(np.linalg.norm(patch.points[pins[1]] - patch.points[pins[0]]))
+    keep = np.ones(m, dtype=bool)
+    keep[lean] = False
+    col = np.cumsum(keep) - 1
+    # w = T y + c: y the other nodes; w[lean_i] = (z_i - sum_j rows[i, j] w_j) / rows[i, lean_i]
+    others = [np.flatnonzero(r * keep) for r in rows]
+    t_rows = np.concatenate([np.flatnonzero(keep)] + [np.full(len(o), n) for o, n in zip(others, lean, strict=True)])
+    t_cols = np.concatenate([np.arange(m - 2)] + [col[o] for o in others])
+    t_vals = np.concatenate([np.ones(m - 2)] + [-rows[i, o] / rows[i, lean[i]] for i, o in enumerate(others)])
+    t = sp.csr_matrix((t_vals, (t_rows, t_cols)), shape=(m, m - 2))
+    c = np.zeros(m, dtype=np.complex128)
+    c[lean[1]] = d / rows[1, lean[1]]
     fine = (a.conj().T @ a).tocsr()
     normal = (p.T @ (fine @ p)).tocsr()
-    free = np.ones(m, dtype=bool)
-    free[pn] = False
-    d = float(np.linalg.norm(patch.points[pins[1]] - patch.points[pins[0]]))
-    z_pin = np.array([0.0, d], dtype=np.complex128)
-    rhs = -(normal[free][:, pn] @ z_pin)
-    w = np.empty(m, dtype=np.complex128)
+    lhs = (t.T @ normal @ t).tocsr()
+    rhs = -(t.T @ (normal @ c))
     try:
-        w[free] = _banded_solve(normal[free][:, free], rhs)
+        y = _banded_solve(lhs, rhs)
     except np.linalg.LinAlgError:
         return None
-    w[pn] = z_pin
-    return p @ w
+    return p @ (t @ y + c)
+
+
+def good_enough(a: sp.csc_matrix, z: np.ndarray, patch: PatchGeometry) -> bool:
+    """Whether the lattice's map ``z`` flips no face of nonzero area and is nearly conformal: its
+    conformal energy |a z|^2 per unit of its own area (the mean squared departure from a
+    similarity, face by face, scale-free) at most COARSE_ENERGY. A surface's conformal map exists
+    and is smooth, so a lattice fine enough for it gets close to 0; more means the mesh does
+    something at a finer scale than the lattice (a crease, a tight fold, a narrow neck)."""
+    uv = np.column_stack([z.real, z.imag])
+    signed = signed_areas(uv, patch.faces)
+    if signed.sum() < 0:
+        signed = -signed
+    if np.count_nonzero(flipped(signed) & ~patch.degenerate):
+        return False
+    r = a @ z
+    return float(np.vdot(r, r).real) <= COARSE_ENERGY * float(signed.sum())
 
 
 def _banded_solve(lhs: sp.spmatrix, rhs: np.ndarray) -> np.ndarray:

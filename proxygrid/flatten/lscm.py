@@ -13,7 +13,7 @@ from ..topology import face_adjacency, n_pieces
 from .._tolerances import ND_MIN
 from .ordering import nested_dissection
 from . import coarse
-from .geometry import PatchGeometry, flipped, prepare, scatter, sign_fix, signed_areas
+from .geometry import PatchGeometry, prepare, scatter, sign_fix, signed_areas
 
 #: The registry's name of this map, for its messages.
 _NAME = next(p.name for p in PROJECTIONS.values() if p.flattener.partition(":")[0] == __name__)
@@ -85,7 +85,7 @@ def lscm_uv(patch: PatchGeometry, pins: tuple[int, int], detail: float | None = 
     (`proxygrid.flatten.coarse.worth_it`), the map is sought among maps bilinear on a lattice of
     about that spacing (`proxygrid.flatten.coarse`; its provisional map about the vertex nearest
     ``center``): the same energy, a system the grid's size; the full system is solved where that
-    map cannot be made or flips a face.
+    map cannot be made, flips a face or is far from conformal (`coarse.good_enough`).
 
     Raises
     ------
@@ -100,8 +100,8 @@ def lscm_uv(patch: PatchGeometry, pins: tuple[int, int], detail: float | None = 
     zz = None
     if coarse.worth_it(patch, detail):
         zz = coarse.coarse_solve(a, patch, pins, detail, center)
-        if zz is not None and np.count_nonzero(flipped(signed_areas(_uv(zz), fc)) & ~patch.degenerate):
-            zz = None  # the lattice's map folds where the mesh does something finer than it
+        if zz is not None and not coarse.good_enough(a, zz, patch):
+            zz = None  # the lattice cannot follow the map: the mesh does something finer than it
     if zz is None:
         zz = _full_solve(a, patch, pins)
     uv = _uv(zz)
