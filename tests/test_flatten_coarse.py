@@ -79,18 +79,18 @@ def full_and_coarse(v, f, detail, center=None):
 
 def test_a_flat_sheet_is_mapped_exactly(monkeypatch):
     spy = Spy(monkeypatch)
-    v, f = jittered_sheet(121)
+    v, f = jittered_sheet(161)
     patch, full, fast = full_and_coarse(v, f, detail=0.04)
     assert spy.made == 1
     # a plane's conformal map is a similarity, which the lattice holds exactly
-    assert aligned_gap(full, fast) < 1e-9
-    assert aligned_gap(v[:, :2], fast) < 1e-9
+    assert aligned_gap(full, fast) < 1e-8  # round-off of the full system's solve, on a sheet 2 across
+    assert aligned_gap(v[:, :2], fast) < 1e-8
 
 
 @pytest.mark.parametrize(("radius", "tol"), [(3.0, 0.03), (1.2, 0.15)])
 def test_on_a_curved_cap_the_map_is_the_full_one_at_the_grid_scale(monkeypatch, radius, tol):
     spy = Spy(monkeypatch)
-    v, f = jittered_sheet(121, seed=1)
+    v, f = jittered_sheet(161, seed=1)
     inner = np.abs(v[:, :2]).max(axis=1) < 0.8  # the map's free border differs most at the corners
     v = on_sphere(v, radius)  # a square cap 54 or 134 degrees across its corners
     detail = 2.0 / 62
@@ -105,13 +105,14 @@ def test_on_a_curved_cap_the_map_is_the_full_one_at_the_grid_scale(monkeypatch, 
 def test_the_system_is_the_grid_s_size_whatever_the_mesh(monkeypatch):
     spy = Spy(monkeypatch)
     detail = 2.0 / 62
-    for n in (81, 161):
+    for n in (161, 321):
         v, f = jittered_sheet(n, seed=2)
-        full_and_coarse(on_sphere(v, 2.0), f, detail)
+        patch = patch_geometry(on_sphere(v, 2.0), f)
+        lscm_mod.lscm_uv(patch, lscm_mod.default_pins(patch), detail, np.zeros(3))
     (coarser, finer) = spy.sizes
-    print("lattice unknowns at 6.6k and 26k vertices:", spy.sizes)
+    print("lattice unknowns at 26k and 103k vertices:", spy.sizes)
     assert spy.made == 2 and abs(finer - coarser) <= 0.05 * coarser
-    assert finer < 0.1 * 161**2
+    assert finer < 0.02 * 321**2
 
 
 def test_a_mesh_not_much_finer_than_the_grid_is_solved_at_every_vertex(monkeypatch):
@@ -152,7 +153,7 @@ def test_where_no_provisional_map_is_one_to_one_the_full_lscm_is_used(monkeypatc
 
 
 def test_a_deform_on_a_dense_cap_matches_the_full_map(monkeypatch):
-    v, f = jittered_sheet(161, seed=3)
+    v, f = jittered_sheet(201, seed=3)
     mesh = pg.load_mesh((on_sphere(v, 1.5), f))
     force = pg.Force([0.0, 0.0, 0.0], [0, 0, -1], 1.0, 0.25, 0.8)
     spy = Spy(monkeypatch)
