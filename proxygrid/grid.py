@@ -141,11 +141,15 @@ def box_grid_size(radius: float, resolution: int | None, spacing: float | None) 
     return 2.0 * radius / (resolution - 1), int(resolution)
 
 
-def _surface_at(x: np.ndarray, uv: np.ndarray, faces: np.ndarray, points: np.ndarray):
-    """(Location, (len(x), 3) rest positions): (u,v) points lifted to the surface through the
-    faces, by barycentric interpolation (NaN where no face holds a point)."""
-    loc = transfer.locate_points(x, uv, faces)
-    rest = np.full((len(x), 3), np.nan)
+def _surface_at(x: np.ndarray | transfer.Grid, uv: np.ndarray, faces: np.ndarray, points: np.ndarray):
+    """(Location, (len(x), 3) rest positions): (u,v) points (or a grid's nodes, in flat order)
+    lifted to the surface through the faces, by barycentric interpolation (NaN where no face holds
+    a point)."""
+    if isinstance(x, transfer.Grid):
+        loc = transfer.locate_nodes(x, uv, faces)
+    else:
+        loc = transfer.locate_points(x, uv, faces)
+    rest = np.full((len(loc.face), 3), np.nan)
     rest[loc.inside] = np.einsum("pk,pkd->pd", loc.bary[loc.inside], points[faces[loc.face[loc.inside]]])
     return loc, rest
 
@@ -225,7 +229,7 @@ def lift_nodes(grid: transfer.Grid, cut: Cut, flat: FlatPiece) -> tuple[np.ndarr
     field is smooth across faces), NaN off the patch; and where the nodes were found (a
     `transfer.Location` in the lift triangles)."""
     n, m = grid.shape
-    loc, rest = _surface_at(grid.node_uv().reshape(-1, 2), flat.lift_uv, flat.lift_faces, flat.lift_points)
+    loc, rest = _surface_at(grid, flat.lift_uv, flat.lift_faces, flat.lift_points)
     points = cut.points[: cut.n_real]
     vn = vertex_normals(points, cut.piece.faces, unit=False)
     if flat.lift_values is not None:

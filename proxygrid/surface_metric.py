@@ -20,19 +20,34 @@ from ._tolerances import METRIC_FLAT_TOL
 
 
 def face_metric(points: np.ndarray, uv: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(f, 3) the first fundamental form (g11, g12, g22) of each triangle's map, and (f,) its 3D area."""
-    p = points[faces]
-    q = uv[faces]
-    e = np.stack([p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]], axis=2)  # (f, 3, 2)
-    du, dv = q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]
-    det = du[:, 0] * dv[:, 1] - dv[:, 0] * du[:, 1]
+    """(f, 3) the first fundamental form (g11, g12, g22) of each triangle's map, and (f,) its 3D area.
+
+    Component by component on (f,) arrays (gathers by ``take``): the Jacobian's columns
+    J_u = (e1 dv_v - e2 du_v) / det and J_v = (e2 du_u - e1 dv_u) / det from the edges e1, e2 in 3D
+    and du, dv in (u,v)."""
+    f0, f1, f2 = faces[:, 0], faces[:, 1], faces[:, 2]
+    pt = np.ascontiguousarray(points.T)
+    qt = np.ascontiguousarray(uv.T)
+    base = [pt[k].take(f0) for k in range(3)]
+    e1 = [pt[k].take(f1) - base[k] for k in range(3)]
+    e2 = [pt[k].take(f2) - base[k] for k in range(3)]
+    u0, v0 = qt[0].take(f0), qt[1].take(f0)
+    du0, du1 = qt[0].take(f1) - u0, qt[1].take(f1) - v0
+    dv0, dv1 = qt[0].take(f2) - u0, qt[1].take(f2) - v0
+    det = du0 * dv1 - dv0 * du1
     safe = np.where(det != 0, det, 1.0)
-    inv = np.stack([np.stack([dv[:, 1], -dv[:, 0]], axis=1), np.stack([-du[:, 1], du[:, 0]], axis=1)], axis=1)
-    jac = e @ (inv / safe[:, None, None])  # (f, 3, 2): d(point)/d(u, v)
-    g = np.einsum("fki,fkj->fij", jac, jac)
-    area = 0.5 * np.linalg.norm(np.cross(e[:, :, 0], e[:, :, 1]), axis=1)
-    area = np.where(det != 0, area, 0.0)
-    return np.column_stack([g[:, 0, 0], g[:, 0, 1], g[:, 1, 1]]), area
+    a, b, c, d = dv1 / safe, -du1 / safe, -dv0 / safe, du0 / safe
+    ju = [p * a + q * b for p, q in zip(e1, e2, strict=True)]  # d(point)/du
+    jv = [p * c + q * d for p, q in zip(e1, e2, strict=True)]  # d(point)/dv
+    g = np.empty((len(faces), 3))
+    g[:, 0] = ju[0] * ju[0] + ju[1] * ju[1] + ju[2] * ju[2]
+    g[:, 1] = ju[0] * jv[0] + ju[1] * jv[1] + ju[2] * jv[2]
+    g[:, 2] = jv[0] * jv[0] + jv[1] * jv[1] + jv[2] * jv[2]
+    cx = e1[1] * e2[2] - e1[2] * e2[1]
+    cy = e1[2] * e2[0] - e1[0] * e2[2]
+    cz = e1[0] * e2[1] - e1[1] * e2[0]
+    area = np.where(det != 0, 0.5 * np.sqrt(cx * cx + cy * cy + cz * cz), 0.0)
+    return g, area
 
 
 def vertex_metric(points: np.ndarray, uv: np.ndarray, faces: np.ndarray) -> np.ndarray:

@@ -20,6 +20,8 @@ Public names:
 - barycentric_matrix(points, grid): W (n, M*N), grid nodes -> points, each cell split in two
   triangles along its (i, j)-(i+1, j+1) diagonal.
 - locate_points(points, vertices_uv, faces) -> Location(face, bary, inside).
+- locate_nodes(grid, vertices_uv, faces) -> the same Location at every node of a grid (flat order),
+  found by binning the triangles over the grid's regular nodes.
 - sample_matrix(points, vertices_uv, faces) -> (S (p, n), inside): mesh vertices -> points.
 - interpolate(values, location, faces): a vertex field at located points, NaN outside.
 """
@@ -27,7 +29,7 @@ Public names:
 from ._errors import TransferError
 from .barycentric import barycentric_matrix
 from .grid import Grid
-from .locate import Location, interpolate, locate_points, sample_matrix
+from .locate import Location, interpolate, locate_nodes, locate_points, sample_matrix
 
 __all__ = [
     "Grid",
@@ -35,6 +37,7 @@ __all__ = [
     "TransferError",
     "barycentric_matrix",
     "interpolate",
+    "locate_nodes",
     "locate_points",
     "sample_matrix",
 ]

@@ -25,11 +25,15 @@ import scipy.sparse as sp
 from ._errors import TransferError
 from ._tolerances import BARY_TOL, DEGENERATE_RTOL
 from ._validate import as_faces, as_uv
+from .grid import Grid
 
 #: Candidate (point, triangle) pairs tested at once; bounds the search's memory (~100 MB).
 _PAIRS_PER_CHUNK = 1 << 21
 #: Bucket entries per triangle beyond which the buckets are coarsened (a few huge triangles).
 _ENTRIES_PER_TRIANGLE = 8
+#: locate_nodes pads each triangle's box by this many BARY_TOL times its extent (2 covers the
+#: tolerance exactly, the rest round-off).
+_NODE_BOX_PAD = 4.0
 
 
 class Location(NamedTuple):
@@ -121,6 +125,127 @@ def locate_points(points, vertices_uv, faces) -> Location:
         bary[hit] = _refine(pts[hit], lam[ok], coef[tri], e1[tri], e2[tri])
         inside[hit] = True
     return Location(face, bary, inside)
+
+
+def locate_nodes(grid, vertices_uv, faces) -> Location:
+    """`locate_points` at every node of a regular grid, in the nodes' flat order (i*N + j).
+
+    The same Location as ``locate_points(grid.node_uv().reshape(-1, 2), vertices_uv, faces)``
+    (same faces, ties and barycentric coordinates, bit for bit), found without buckets: the grid is
+    regular, so each triangle's nodes are those in its bounding box (padded to cover the bary
+    tolerance), counted along each axis from the spacing. The work is about (triangles) +
+    (nodes) x (triangles whose box holds a node); a few huge triangles covering many nodes fall
+    back to the bucket search.
+
+    Parameters
+    ----------
+    grid : Grid
+    vertices_uv : (n, 2) float
+    faces : (m, 3) int
+
+    Returns
+    -------
+    Location
+        Of the grid.size nodes.
+
+    Raises
+    ------
+    TransferError
+        As locate_points, or if grid is not a Grid.
+    """
+    if not isinstance(grid, Grid):
+        raise TransferError(f"grid: expected a transfer.Grid, got {type(grid).__name__}")
+    verts = as_uv(vertices_uv, "vertices_uv")
+    tris = as_faces(faces, verts.shape[0])
+    m, n = grid.shape
+    count = m * n
+    face = np.full(count, -1, dtype=np.int64)
+    bary = np.zeros((count, 3), dtype=np.float64)
+    inside = np.zeros(count, dtype=bool)
+    if tris.shape[0] == 0:
+        return Location(face, bary, inside)
+    u = grid.origin[0] + grid.h * np.arange(m, dtype=np.float64)  # as Grid.node_uv
+    v = grid.origin[1] + grid.h * np.arange(n, dtype=np.float64)
+    i0, j0, su, per = _node_boxes(grid, u, v, verts, tris)
+    cand = np.flatnonzero(per > 0)
+    if cand.size == 0:
+        return Location(face, bary, inside)
+    if int(per[cand].sum()) > _PAIRS_PER_CHUNK:  # triangles much larger than the grid's cells
+        return locate_points(grid.node_uv().reshape(-1, 2), verts, tris)
+    table = _triangle_table(verts, tris[cand])
+    if table is None:
+        return Location(face, bary, inside)
+    valid, coef, e1, e2 = table[:4]
+    tri_face = cand[valid]  # the faces' own indices, ascending
+    per_tri = per[tri_face]
+    # every (node, triangle) pair, ordered by node, then by face
+    owner_tri = np.repeat(np.arange(tri_face.size, dtype=np.int64), per_tri)
+    k = np.arange(owner_tri.size, dtype=np.int64) - np.repeat(np.cumsum(per_tri) - per_tri, per_tri)
+    span = su[tri_face][owner_tri]
+    node = (i0[tri_face][owner_tri] + k % span) * n + j0[tri_face][owner_tri] + k // span
+    order = np.sort(node * tri_face.size + owner_tri)
+    node, tri = order // tri_face.size, order % tri_face.size
+    pts = np.column_stack([u[node // n], v[node % n]])
+    c = coef[tri]
+    d = pts - c[:, :2]
+    l1 = d[:, 0] * c[:, 2] + d[:, 1] * c[:, 3]
+    l2 = d[:, 0] * c[:, 4] + d[:, 1] * c[:, 5]
+    l0 = 1.0 - l1 - l2
+    pick = _first_best(node, np.minimum(np.minimum(l0, l1), l2))
+    hit = node[pick]
+    t = tri[pick]
+    lam = np.column_stack([l0[pick], l1[pick], l2[pick]])
+    face[hit] = tri_face[t]
+    bary[hit] = _refine(pts[pick], lam, coef[t], e1[t], e2[t])
+    inside[hit] = True
+    return Location(face, bary, inside)
+
+
+def _first_best(node: np.ndarray, low: np.ndarray) -> np.ndarray:
+    """For pairs sorted by node (then face) with their smallest barycentric coordinate ``low``:
+    the pair of each node that attains its largest ``low``, the first (lowest face) of ties,
+    for the nodes where that is >= -BARY_TOL."""
+    first = np.flatnonzero(np.r_[True, node[1:] != node[:-1]])
+    size = np.diff(np.r_[first, node.size])
+    best = np.maximum.reduceat(low, first)
+    is_best = np.flatnonzero(low == np.repeat(best, size))
+    lead = np.ones(is_best.size, dtype=bool)
+    lead[1:] = node[is_best[1:]] != node[is_best[:-1]]
+    return is_best[lead][best >= -BARY_TOL]
+
+
+def _node_boxes(grid: Grid, u: np.ndarray, v: np.ndarray, verts: np.ndarray, tris: np.ndarray):
+    """For each triangle, the first node (i0, j0) of its bounding box (padded to cover the bary
+    tolerance: a point within it lies at most 2 BARY_TOL times the box's extent outside), the box's
+    node count along u, and its number of nodes."""
+    p0, p1, p2 = (verts.take(tris[:, k], axis=0) for k in range(3))
+    lo_t = np.minimum(np.minimum(p0, p1), p2)
+    hi_t = np.maximum(np.maximum(p0, p1), p2)
+    ext = hi_t - lo_t
+    pad = _NODE_BOX_PAD * BARY_TOL * np.maximum(ext[:, 0], ext[:, 1])
+    i0 = _nodes_before(u, grid.origin[0], grid.h, lo_t[:, 0] - pad, strict=True)
+    i1 = _nodes_before(u, grid.origin[0], grid.h, hi_t[:, 0] + pad, strict=False)
+    j0 = _nodes_before(v, grid.origin[1], grid.h, lo_t[:, 1] - pad, strict=True)
+    j1 = _nodes_before(v, grid.origin[1], grid.h, hi_t[:, 1] + pad, strict=False)
+    su = i1 - i0
+    return i0, j0, su, su * (j1 - j0)
+
+
+def _nodes_before(coords: np.ndarray, origin: float, h: float, x: np.ndarray, *, strict: bool) -> np.ndarray:
+    """How many of the ascending node coordinates ``coords`` (origin + k h) lie below each x
+    (``strict``: < x, as np.searchsorted side="left"; else <= x, side="right"): the index from
+    the spacing, then moved while round-off put it on the wrong side of x."""
+    count = coords.size
+    k = np.clip(np.ceil((x - origin) / h), 0, count).astype(np.int64)
+    for _ in range(count + 1):
+        prev = coords[np.maximum(k - 1, 0)]
+        down = (k > 0) & ((prev >= x) if strict else (prev > x))
+        here = coords[np.minimum(k, count - 1)]
+        up = (k < count) & ((here < x) if strict else (here <= x))
+        if not (down.any() or up.any()):
+            break
+        k = k - down + up
+    return k
 
 
 def _triangle_table(verts: np.ndarray, tris: np.ndarray):
