@@ -21,7 +21,7 @@ from scipy.spatial import cKDTree
 from .registry import FORCE_KINDS, REGIONS
 from .shapes import Shape, inside_any, overlap, sample_spheres
 from ._tolerances import FOLD_PARTS_MAX
-from .topology import face_adjacency, face_normals
+from .topology import compact, distinct, face_adjacency, face_normals
 
 
 @dataclass(eq=False)
@@ -106,15 +106,18 @@ def select_pieces(prep: PreparedMesh, inside_ids: np.ndarray) -> list[Piece]:
     """
     if inside_ids.size == 0:
         return []
-    face_ids = np.unique(prep.incidence[inside_ids].indices)
+    face_ids = distinct(prep.incidence[inside_ids].indices, len(prep.faces))
     if face_ids.size == 0:
         return []
-    faces = prep.faces[face_ids]
+    faces = prep.faces.take(face_ids, axis=0)
     m = len(faces)
     nbr = face_adjacency(faces).nbr  # faces adjacent through manifold edges
-    own, side = np.nonzero(nbr >= 0)
-    graph = sp.coo_matrix((np.ones(len(own)), (own, nbr[own, side])), shape=(m, m))
+    # each face's row: its neighbours (itself across an edge without one), no conversion needed
+    indices = np.where(nbr >= 0, nbr, np.arange(m)[:, None]).ravel()
+    graph = sp.csr_matrix((np.ones(3 * m), indices, np.arange(0, 3 * m + 1, 3)), shape=(m, m))
     count, labels = connected_components(graph, directed=False)
+    if count == 1:
+        return _claim(prep, [faces], np.array([m]), inside_ids)
     f_order = np.argsort(labels, kind="stable")
     f_bounds = np.searchsorted(labels[f_order], np.arange(count + 1))
     piece_faces = [faces[f_order[f_bounds[k] : f_bounds[k + 1]]] for k in range(count)]
@@ -136,21 +139,22 @@ def _claim(prep: PreparedMesh, piece_faces: list[np.ndarray], sizes: np.ndarray,
     pieces = []
     for k in order:
         pf = piece_faces[k]
-        verts = np.unique(pf.ravel())
+        verts, local = compact(pf, len(prep.vertices))
         inside = np.isin(verts, inside_ids, assume_unique=True)
         enclosed = bool(inside.all())
         if not enclosed:
             if claimed.size:
                 inside &= ~np.isin(verts, claimed, assume_unique=True)
-            claimed = np.union1d(claimed, verts[inside])
-        pieces.append(Piece(verts, np.searchsorted(verts, pf), inside, enclosed))
+            claimed = verts[inside] if not claimed.size else distinct(np.concatenate([claimed, verts[inside]]),
+                                                                        len(prep.vertices))
+        pieces.append(Piece(verts, local, inside, enclosed))
     return pieces
 
 
 def _position_key(vertices: np.ndarray, piece_faces: np.ndarray) -> tuple[float, ...]:
     """The positions of a piece's vertices in lexicographic order, flattened: the same whatever the
     numbering, so pieces of equal size are ordered by where they are."""
-    p = vertices[np.unique(piece_faces.ravel())]
+    p = vertices[distinct(piece_faces, len(vertices))]
     return tuple(p[np.lexsort(p.T[::-1])].ravel().tolist())
 
 
@@ -164,7 +168,7 @@ def vertices_in_shapes(prep: PreparedMesh, shapes: Sequence[Shape]) -> np.ndarra
     radii = np.concatenate([np.full(len(c), r) for c, r in parts])
     hits = prep.tree.query_ball_point(centers, radii)
     lists = [np.asarray(h, dtype=np.int64) for h in hits]
-    cand = np.unique(np.concatenate(lists)) if len(lists) > 1 else np.sort(lists[0])
+    cand = distinct(np.concatenate(lists), len(prep.vertices)) if len(lists) > 1 else np.sort(lists[0])
     if cand.size == 0:
         return cand
     return cand[inside_any(prep.vertices[cand], shapes)]

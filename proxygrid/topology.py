@@ -20,7 +20,9 @@ __all__ = [
     "border_edges",
     "border_halfedges",
     "border_loops",
+    "compact",
     "cycle_order",
+    "distinct",
     "edge_keys",
     "face_adjacency",
     "face_normals",
@@ -28,6 +30,34 @@ __all__ = [
     "orient",
     "vertex_normals",
 ]
+
+
+def distinct(values: np.ndarray, n: int) -> np.ndarray:
+    """np.unique(values) for ints in [0, n): the sorted distinct values, found through a scratch
+    array of n slots touched only where the values point (no sort of all the values, no pass over
+    n), so a region's ids cost what the region holds, not what the mesh does."""
+    values = np.asarray(values, dtype=np.int64).ravel()
+    slot = np.empty(n, dtype=np.int64)  # never read where not written: no need to clear it
+    pos = np.arange(values.size, dtype=np.int64)
+    slot[values] = pos
+    out = values[slot[values] == pos]  # one position per distinct value holds its slot
+    out.sort()
+    return out
+
+
+def compact(values: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """np.unique(values, return_inverse=True) for ints in [0, n), as `distinct`: the sorted
+    distinct values and, in ``values``' shape, each value's index among them (a compact
+    renumbering, e.g. of a patch's faces onto its own vertices)."""
+    values = np.asarray(values, dtype=np.int64)
+    flat = values.ravel()
+    slot = np.empty(n, dtype=np.int64)
+    pos = np.arange(flat.size, dtype=np.int64)
+    slot[flat] = pos
+    out = flat[slot[flat] == pos]
+    out.sort()
+    slot[out] = np.arange(out.size, dtype=np.int64)
+    return out, slot[flat].reshape(values.shape)
 
 
 def edge_keys(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
@@ -105,14 +135,32 @@ class Adjacency(NamedTuple):
     n_nonmanifold: int  # edges with three faces or more
 
 
+def _sorted_keys(key: np.ndarray, bound: int) -> tuple[np.ndarray, np.ndarray]:
+    """(order, key[order]): the keys (in [0, bound)) sorted, ties by position. One sort of
+    key * len + position (all distinct, several times faster than an argsort) when that fits in
+    an int64, an argsort otherwise."""
+    k = len(key)
+    if k and bound <= np.iinfo(np.int64).max // k - 1:
+        comp = key * k + np.arange(k, dtype=np.int64)
+        comp.sort()
+        order = comp % k
+        return order, key.take(order)
+    order = np.argsort(key, kind="stable")
+    return order, key.take(order)
+
+
 def face_adjacency(faces: np.ndarray) -> Adjacency:
     """Faces across each edge, from the sorted undirected edge keys."""
     m = len(faces)
-    a = faces.ravel()
-    b = faces[:, [1, 2, 0]].ravel()
-    key = edge_keys(a, b, int(faces.max()) + 1)
-    order = np.argsort(key)
-    ks = key[order]
+    f = np.asarray(faces, dtype=np.int64)
+    a = f.ravel()
+    nxt_corner = np.empty_like(f)
+    nxt_corner[:, :2] = f[:, 1:]
+    nxt_corner[:, 2] = f[:, 0]
+    b = nxt_corner.ravel()
+    n = int(f.max()) + 1
+    key = edge_keys(a, b, n)
+    order, ks = _sorted_keys(key, n * n)
     eq = np.zeros(len(ks) + 1, dtype=bool)  # eq[i]: sorted half-edges i and i + 1 share an edge
     np.equal(ks[1:], ks[:-1], out=eq[:-2])
     prev = np.concatenate([[False], eq[:-3]])

@@ -1,0 +1,68 @@
+"""proxygrid.topology: the compact renumbering helpers and the face adjacency's two sorting paths."""
+
+import numpy as np
+import pytest
+
+from proxygrid import topology
+from proxygrid.topology import compact, distinct, face_adjacency
+
+
+@pytest.mark.parametrize("size", [0, 1, 7, 5000])
+def test_distinct_and_compact_are_np_unique(size):
+    rng = np.random.default_rng(size)
+    n = 3 * size + 5
+    values = rng.integers(0, n, size=(size, 3))
+    ref, inverse = np.unique(values, return_inverse=True)
+    np.testing.assert_array_equal(distinct(values, n), ref)
+    out, local = compact(values, n)
+    np.testing.assert_array_equal(out, ref)
+    np.testing.assert_array_equal(local, inverse.reshape(values.shape))
+    assert out.dtype == np.int64 and local.dtype == np.int64 and local.shape == values.shape
+
+
+def reference_neighbours(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(m, 3) face across each edge (-1 unless exactly two faces share it) and whether it runs the
+    edge the same way, by a dictionary of edges (test only)."""
+    seen: dict[tuple[int, int], list[tuple[int, int]]] = {}
+    for f, tri in enumerate(faces.tolist()):
+        for j in range(3):
+            a, b = tri[j], tri[(j + 1) % 3]
+            seen.setdefault((min(a, b), max(a, b)), []).append((f, j))
+    nbr = np.full(faces.shape, -1)
+    same = np.zeros(faces.shape, dtype=bool)
+    for users in seen.values():
+        if len(users) == 2:
+            (f, j), (g, k) = users
+            fwd_f = faces[f, j] < faces[f, (j + 1) % 3]
+            fwd_g = faces[g, k] < faces[g, (k + 1) % 3]
+            nbr[f, j], nbr[g, k] = g, f
+            same[f, j] = same[g, k] = fwd_f == fwd_g
+    return nbr, same
+
+
+@pytest.mark.parametrize("wide_keys", [False, True])
+def test_face_adjacency_with_flips_and_a_non_manifold_edge(monkeypatch, wide_keys):
+    # a lattice with some faces flipped, and a fin of two faces on one of its edges (three and
+    # four faces on that edge: not manifold)
+    idx = np.arange(36).reshape(6, 6)
+    a, b, c, d = idx[:-1, :-1], idx[1:, :-1], idx[1:, 1:], idx[:-1, 1:]
+    faces = np.concatenate([np.column_stack([a.ravel(), b.ravel(), c.ravel()]),
+                            np.column_stack([a.ravel(), c.ravel(), d.ravel()])])
+    faces[::7] = faces[::7][:, [0, 2, 1]]
+    faces = np.concatenate([faces, [[0, 7, 36], [7, 0, 37]]])
+    faces = np.random.default_rng(3).permutation(faces)
+    if wide_keys:  # keys too wide for the one-sort path: the argsort
+        monkeypatch.setattr(topology, "_sorted_keys", _argsort_only)
+    adj = face_adjacency(faces)
+    nbr, same = reference_neighbours(faces)
+    np.testing.assert_array_equal(adj.nbr, nbr)
+    np.testing.assert_array_equal(adj.same[nbr >= 0], same[nbr >= 0])
+    assert adj.n_nonmanifold == 1
+    assert topology.n_pieces(adj, len(faces)) == 1
+
+
+_sorted_keys = topology._sorted_keys
+
+
+def _argsort_only(key, bound):
+    return _sorted_keys(key, np.iinfo(np.int64).max)
