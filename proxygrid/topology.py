@@ -247,8 +247,15 @@ def orient(faces: np.ndarray) -> Orientation:
 
 def face_normals(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(m, 3) (p1 - p0) x (p2 - p0) per face: twice its area times its unit normal, in its winding."""
-    p = points[faces]
-    return np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    points, faces = np.asarray(points), np.asarray(faces)
+    p0, p1, p2 = (points.take(faces[:, k], axis=0) for k in range(3))
+    a, b = p1 - p0, p2 - p0
+    out = np.empty((len(faces), 3), dtype=a.dtype)
+    # np.cross's products, written out: the same bits, without its reshaping
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
 
 
 def vertex_normals(points: np.ndarray, faces: np.ndarray, *, unit: bool = True, incidence=None) -> np.ndarray:

@@ -34,6 +34,8 @@ _ENTRIES_PER_TRIANGLE = 8
 #: locate_nodes pads each triangle's box by this many BARY_TOL times its extent (2 covers the
 #: tolerance exactly, the rest round-off).
 _NODE_BOX_PAD = 4.0
+#: locate_nodes widens each box's node range by this many ulps (relative) of round-off.
+_NODE_INDEX_SLACK = 1e-12
 
 
 class Location(NamedTuple):
@@ -133,7 +135,8 @@ def locate_nodes(grid, vertices_uv, faces) -> Location:
     The same Location as ``locate_points(grid.node_uv().reshape(-1, 2), vertices_uv, faces)``
     (same faces, ties and barycentric coordinates, bit for bit), found without buckets: the grid is
     regular, so each triangle's nodes are those in its bounding box (padded to cover the bary
-    tolerance), counted along each axis from the spacing. The work is about (triangles) +
+    tolerance), counted along each axis from the spacing (a node more at worst, tested and
+    rejected). The work is about (triangles) +
     (nodes) x (triangles whose box holds a node); a few huge triangles covering many nodes fall
     back to the bucket search.
 
@@ -166,7 +169,7 @@ def locate_nodes(grid, vertices_uv, faces) -> Location:
         return Location(face, bary, inside)
     u = grid.origin[0] + grid.h * np.arange(m, dtype=np.float64)  # as Grid.node_uv
     v = grid.origin[1] + grid.h * np.arange(n, dtype=np.float64)
-    i0, j0, su, per = _node_boxes(grid, u, v, verts, tris)
+    i0, j0, su, per = _node_boxes(grid, verts, tris)
     cand = np.flatnonzero(per > 0)
     if cand.size == 0:
         return Location(face, bary, inside)
@@ -214,7 +217,7 @@ def _first_best(node: np.ndarray, low: np.ndarray) -> np.ndarray:
     return is_best[lead][best >= -BARY_TOL]
 
 
-def _node_boxes(grid: Grid, u: np.ndarray, v: np.ndarray, verts: np.ndarray, tris: np.ndarray):
+def _node_boxes(grid: Grid, verts: np.ndarray, tris: np.ndarray):
     """For each triangle, the first node (i0, j0) of its bounding box (padded to cover the bary
     tolerance: a point within it lies at most 2 BARY_TOL times the box's extent outside), the box's
     node count along u, and its number of nodes."""
@@ -223,29 +226,24 @@ def _node_boxes(grid: Grid, u: np.ndarray, v: np.ndarray, verts: np.ndarray, tri
     hi_t = np.maximum(np.maximum(p0, p1), p2)
     ext = hi_t - lo_t
     pad = _NODE_BOX_PAD * BARY_TOL * np.maximum(ext[:, 0], ext[:, 1])
-    i0 = _nodes_before(u, grid.origin[0], grid.h, lo_t[:, 0] - pad, strict=True)
-    i1 = _nodes_before(u, grid.origin[0], grid.h, hi_t[:, 0] + pad, strict=False)
-    j0 = _nodes_before(v, grid.origin[1], grid.h, lo_t[:, 1] - pad, strict=True)
-    j1 = _nodes_before(v, grid.origin[1], grid.h, hi_t[:, 1] + pad, strict=False)
+    (ou, ov), h, (m, n) = grid.origin, grid.h, grid.shape
+    i0 = _nodes_before(ou, h, m, lo_t[:, 0] - pad, first=True)
+    i1 = _nodes_before(ou, h, m, hi_t[:, 0] + pad, first=False)
+    j0 = _nodes_before(ov, h, n, lo_t[:, 1] - pad, first=True)
+    j1 = _nodes_before(ov, h, n, hi_t[:, 1] + pad, first=False)
     su = i1 - i0
     return i0, j0, su, su * (j1 - j0)
 
 
-def _nodes_before(coords: np.ndarray, origin: float, h: float, x: np.ndarray, *, strict: bool) -> np.ndarray:
-    """How many of the ascending node coordinates ``coords`` (origin + k h) lie below each x
-    (``strict``: < x, as np.searchsorted side="left"; else <= x, side="right"): the index from
-    the spacing, then moved while round-off put it on the wrong side of x."""
-    count = coords.size
-    k = np.clip(np.ceil((x - origin) / h), 0, count).astype(np.int64)
-    for _ in range(count + 1):
-        prev = coords[np.maximum(k - 1, 0)]
-        down = (k > 0) & ((prev >= x) if strict else (prev > x))
-        here = coords[np.minimum(k, count - 1)]
-        up = (k < count) & ((here < x) if strict else (here <= x))
-        if not (down.any() or up.any()):
-            break
-        k = k - down + up
-    return k
+def _nodes_before(origin: float, h: float, count: int, x: np.ndarray, *, first: bool) -> np.ndarray:
+    """For each x, the index of the first node (``first``) or one past the last node of the
+    axis origin + k h (k < count) near x, widened by a few ulps of round-off: the range between
+    the two holds every node in [lo, hi], and perhaps one more (an extra candidate is tested and
+    rejected; a node missed would change the result)."""
+    s = (x - origin) / h
+    slack = _NODE_INDEX_SLACK * (1.0 + np.abs(s) + abs(origin) / h)  # the nodes' round-off too
+    k = np.ceil(s - slack) if first else np.floor(s + slack) + 1.0
+    return np.clip(k, 0, count).astype(np.int64)
 
 
 def _triangle_table(verts: np.ndarray, tris: np.ndarray):
