@@ -216,7 +216,10 @@ def layout(cut: Cut, flat: FlatPiece, states, *, region: str, resolution, spacin
     else:
         reach = _reach(cut.points[: cut.n_real], flat.uv, states, cut.shapes)
         # the part inside reaches the region's edge (its cut points), not only its vertices
-        inside_uv = flat.uv[cut.piece.inside] if cut.split is None else flat.lift_uv[distinct(flat.lift_faces, len(flat.lift_uv))]
+        if cut.split is None:
+            inside_uv = flat.uv[cut.piece.inside]
+        else:
+            inside_uv = flat.lift_uv[distinct(flat.lift_faces, len(flat.lift_uv))]
         farthest = float(np.linalg.norm(inside_uv, axis=1).max()) if inside_uv.size else 0.0
         half = max(float(reach.max()), farthest)
         h, n = grid_size(half, resolution, spacing)
