@@ -179,6 +179,19 @@ def _inside_part(points: np.ndarray, piece: Piece, shapes: Sequence[Shape]) -> S
     if corner.all() or not corner.any(axis=1).all():
         return None
     split = split_patch(points, piece.faces, inside, shapes)
-    if n_pieces(face_adjacency(split.inside_faces), len(split.inside_faces)) != 1:
+    if _inside_pieces(piece, inside) != 1:
         return None
     return split
+
+
+def _inside_pieces(piece: Piece, inside: np.ndarray) -> int:
+    """The number of pieces of the part inside, connected through edges: the piece's faces joined
+    across the edges with a vertex inside (whole, or as the part from that vertex to the cut
+    point, which both faces share). A new edge of a cut face (between its cut points, or from a
+    corner to one) is shared only by a face with the same three corners, which those edges join
+    already; so the piece's own adjacency gives the count, with no adjacency of the cut faces."""
+    adj = piece.adjacency if piece.adjacency is not None else face_adjacency(piece.faces)
+    flat = piece.faces.ravel()
+    h = adj.pair_edge
+    ends = inside[flat[h]] | inside[flat[h - h % 3 + (h % 3 + 1) % 3]]
+    return n_pieces(adj, len(piece.faces), keep=ends)

@@ -21,7 +21,7 @@ from scipy.spatial import cKDTree
 from .registry import FORCE_KINDS, REGIONS
 from .shapes import Shape, inside_any, overlap, sample_spheres
 from ._tolerances import FOLD_PARTS_MAX
-from .topology import compact, distinct, face_adjacency, face_normals
+from .topology import Adjacency, compact, distinct, face_adjacency, face_normals
 
 
 @dataclass(eq=False)
@@ -75,12 +75,16 @@ class Piece(NamedTuple):
     enclosed : bool
         Every vertex inside: a closed piece, or an open sheet wholly inside, with no part outside
         the region to hold it (left unmoved).
+    adjacency : Adjacency or None
+        The faces' `proxygrid.topology.face_adjacency` where the selection made it already (a
+        patch of one piece), so the stages after need not make it again; None otherwise.
     """
 
     vertices: np.ndarray
     faces: np.ndarray
     inside: np.ndarray
     enclosed: bool
+    adjacency: Adjacency | None = None
 
 
 def vertices_in_spheres(prep: PreparedMesh, spheres: list[Sphere]) -> np.ndarray:
@@ -111,13 +115,14 @@ def select_pieces(prep: PreparedMesh, inside_ids: np.ndarray) -> list[Piece]:
         return []
     faces = prep.faces.take(face_ids, axis=0)
     m = len(faces)
-    nbr = face_adjacency(faces).nbr  # faces adjacent through manifold edges
+    adjacency = face_adjacency(faces)
+    nbr = adjacency.nbr  # faces adjacent through manifold edges
     # each face's row: its neighbours (itself across an edge without one), no conversion needed
     indices = np.where(nbr >= 0, nbr, np.arange(m)[:, None]).ravel()
     graph = sp.csr_matrix((np.ones(3 * m), indices, np.arange(0, 3 * m + 1, 3)), shape=(m, m))
     count, labels = connected_components(graph, directed=False)
     if count == 1:
-        return _claim(prep, [faces], np.array([m]), inside_ids)
+        return [_claim(prep, [faces], np.array([m]), inside_ids)[0]._replace(adjacency=adjacency)]
     f_order = np.argsort(labels, kind="stable")
     f_bounds = np.searchsorted(labels[f_order], np.arange(count + 1))
     piece_faces = [faces[f_order[f_bounds[k] : f_bounds[k + 1]]] for k in range(count)]
@@ -252,7 +257,7 @@ def split_at_folds(prep: PreparedMesh, piece: Piece, anchor: np.ndarray) -> list
     ref = normals[int(np.argmin(np.linalg.norm(centroids - anchor, axis=1)))]
     side = normals @ ref >= 0
     m = len(piece.faces)
-    nbr = face_adjacency(piece.faces).nbr
+    nbr = (piece.adjacency if piece.adjacency is not None else face_adjacency(piece.faces)).nbr
     own, k = np.nonzero(nbr >= 0)
     other = nbr[own, k]
     same = side[own] == side[other]

@@ -133,6 +133,7 @@ class Adjacency(NamedTuple):
     f1: np.ndarray  # (p,) every pair of faces sharing an edge, manifold or not (for pieces)
     f2: np.ndarray
     n_nonmanifold: int  # edges with three faces or more
+    pair_edge: np.ndarray | None = None  # (p,) the half-edge (3 f1 + j) of f1 on the edge it shares with f2
 
 
 def _sorted_keys(key: np.ndarray, bound: int) -> tuple[np.ndarray, np.ndarray]:
@@ -179,12 +180,15 @@ def face_adjacency(faces: np.ndarray) -> Adjacency:
         f1=order[idx] // 3,
         f2=order[idx + 1] // 3,
         n_nonmanifold=int(np.count_nonzero(eq[:-2] & ~prev & nxt)),
+        pair_edge=order[idx],
     )
 
 
-def n_pieces(adj: Adjacency, m: int) -> int:
-    """Pieces of the m faces connected through shared edges (manifold or not)."""
-    graph = sp.csr_matrix((np.ones(len(adj.f1)), (adj.f1, adj.f2)), shape=(m, m))
+def n_pieces(adj: Adjacency, m: int, keep: np.ndarray | None = None) -> int:
+    """Pieces of the m faces connected through shared edges (manifold or not); with ``keep``
+    (p,) bool, through the pairs of faces it keeps only."""
+    f1, f2 = (adj.f1, adj.f2) if keep is None else (adj.f1[keep], adj.f2[keep])
+    graph = sp.csr_matrix((np.ones(len(f1)), (f1, f2)), shape=(m, m))
     return int(csgraph.connected_components(graph, directed=True, connection="weak")[0])
 
 

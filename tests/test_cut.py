@@ -110,3 +110,45 @@ def test_a_hole_inside_the_sphere_clamps_where_the_surface_ends(projection):
     print(f"\nclamped annulus a/R = {a}, {projection}: errors {errors}, orders {orders}")
     assert errors[-1] < 1e-2  # 15 %, 3.0 %, 0.78 % at 33, 65, 129
     assert orders.min() > 1.6
+
+
+def _bowtie() -> tuple[np.ndarray, np.ndarray]:
+    """Two fans, around (0, 0) and (2, 0), joined by two triangles across the edge (1, -1)-(1, 1)."""
+    ring = np.array([[np.cos(t), np.sin(t)] for t in np.linspace(0, 2 * np.pi, 9)[:-1]]) * 0.4
+    flat = np.concatenate([[[0.0, 0.0]], ring, [[2.0, 0.0]], ring + [2.0, 0.0], [[1.0, -1.0], [1.0, 1.0]]])
+    fan = [[0, 1 + k, 1 + (k + 1) % 8] for k in range(8)] + [[9, 10 + k, 10 + (k + 1) % 8] for k in range(8)]
+    join = [[1, 18, 19], [10 + 4, 19, 18]]  # ring points (0.4, 0) and (1.6, 0)
+    return np.column_stack([flat, np.zeros(len(flat))]), np.array(fan + join)
+
+
+def test_the_part_inside_counts_its_pieces_as_the_cut_faces_do():
+    # the count from the piece's own adjacency (`cut._inside_pieces`) equals the count of the cut
+    # faces' pieces, on two lobes joined only outside the sphere and on spheres over a bunny
+    from benchmarks._common import bunny
+    from proxygrid.cut import _inside_pieces
+    from proxygrid.select import PreparedMesh, select_pieces, vertices_in_shapes
+    from proxygrid.topology import face_adjacency, n_pieces
+
+    cases = []
+    verts, faces = _bowtie()
+    cases.append((PreparedMesh.build(verts, faces), [np.zeros(3), np.array([2.0, 0.0, 0.0])], 0.5))
+    b = bunny(0)
+    rng = np.random.default_rng(5)
+    prep = PreparedMesh.build(b.welded_vertices, b.welded_faces)
+    ext = float(np.ptp(b.welded_vertices, axis=0).max())
+    for _ in range(12):
+        centers = list(b.welded_vertices[rng.integers(0, len(b.welded_vertices), size=rng.integers(1, 3))])
+        cases.append((prep, centers, float(rng.uniform(0.05, 0.3)) * ext))
+    counts = []
+    for prep, centers, r in cases:
+        shapes = [Shape(c, c, r) for c in centers]
+        for piece in select_pieces(prep, vertices_in_shapes(prep, shapes)):
+            inside = inside_any(prep.vertices[piece.vertices], shapes)
+            if inside[piece.faces].all() or not inside[piece.faces].any(axis=1).all():
+                continue
+            split = split_patch(prep.vertices[piece.vertices], piece.faces, inside, shapes)
+            ref = n_pieces(face_adjacency(split.inside_faces), len(split.inside_faces))
+            assert _inside_pieces(piece, inside) == ref
+            assert _inside_pieces(piece._replace(adjacency=None), inside) == ref
+            counts.append(ref)
+    assert counts[0] == 2 and len(counts) > 10  # the bowtie's two lobes
