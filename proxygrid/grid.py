@@ -85,6 +85,10 @@ class ProxyGrid:
     lift_values: sp.csr_matrix | None = None
     #: The surface's metric on the grid (`proxygrid.surface_metric`); None on a flat piece.
     metric: Metric | None = None
+    #: Where every node lies in ``lift_faces`` (`transfer.locate_nodes`, in the nodes' flat order),
+    #: kept from lifting them so a moving force's state is carried onto the grid without locating
+    #: them again (`proxygrid.writeback.onto_nodes`); None: locate them when asked.
+    node_location: transfer.Location | None = None
 
     @property
     def h(self) -> float:
@@ -300,5 +304,5 @@ def build_grid(
         grid=grid, active=active, node_rest=rest, moved=piece.vertices[moved_local], W=None,
         normal=flat.normal, method=flat.method, uv=flat.uv, piece=piece, edge=edge,
         node_normal=node_normal, lift_uv=flat.lift_uv, lift_faces=flat.lift_faces,
-        lift_values=flat.lift_values, metric=metric,
+        lift_values=flat.lift_values, metric=metric, node_location=loc,
     )

@@ -32,9 +32,12 @@ def onto_nodes(proxy: ProxyGrid, *fields: np.ndarray) -> list[np.ndarray]:
     """Welded fields (w, 3) sampled at the grid's active nodes through the piece's own triangles:
     (M, N, 3) each, zero on fixed nodes."""
     m, n = proxy.shape
-    nodes = proxy.grid.node_uv().reshape(-1, 2)
     act = proxy.active.ravel()
-    sample, _ = transfer.sample_matrix(nodes[act], proxy.lift_uv, proxy.lift_faces)
+    loc = proxy.node_location
+    if loc is None:
+        loc = transfer.locate_nodes(proxy.grid, proxy.lift_uv, proxy.lift_faces)
+    at = transfer.Location(loc.face[act], loc.bary[act], loc.inside[act])
+    sample = transfer.location_matrix(at, proxy.lift_faces, len(proxy.lift_uv))
     if proxy.lift_values is not None:
         sample = sample @ proxy.lift_values
     ids = proxy.piece.vertices

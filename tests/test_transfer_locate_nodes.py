@@ -5,7 +5,7 @@ import pytest
 from scipy.spatial import Delaunay
 
 import transfer.locate as locate_module
-from transfer import Grid, TransferError, locate_nodes, locate_points
+from transfer import Grid, Location, TransferError, locate_nodes, locate_points, location_matrix, sample_matrix
 
 
 def same_as_points(grid: Grid, verts: np.ndarray, faces: np.ndarray) -> int:
@@ -78,3 +78,16 @@ def test_empty_and_bad_input():
         locate_nodes((np.zeros(2), 0.1, (5, 4)), np.zeros((3, 2)), np.array([[0, 1, 2]]))
     with pytest.raises(TransferError, match="faces:"):
         locate_nodes(grid, np.zeros((3, 2)), np.array([[0, 1, 3]]))
+
+
+def test_location_matrix_of_some_nodes_is_their_sample_matrix():
+    rng = np.random.default_rng(9)
+    verts = rng.random((300, 2))
+    faces = Delaunay(verts).simplices
+    grid = Grid(origin=np.array([-0.05, -0.05]), h=0.02, shape=(56, 56))
+    some = rng.random(grid.size) < 0.4
+    loc = locate_nodes(grid, verts, faces)
+    s = location_matrix(Location(loc.face[some], loc.bary[some], loc.inside[some]), faces, len(verts))
+    ref, inside = sample_matrix(grid.node_uv().reshape(-1, 2)[some], verts, faces)
+    assert inside.any() and not inside.all()
+    assert s.shape == ref.shape and (s != ref).nnz == 0

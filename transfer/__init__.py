@@ -23,13 +23,14 @@ Public names:
 - locate_nodes(grid, vertices_uv, faces) -> the same Location at every node of a grid (flat order),
   found by binning the triangles over the grid's regular nodes.
 - sample_matrix(points, vertices_uv, faces) -> (S (p, n), inside): mesh vertices -> points.
+- location_matrix(location, faces, n_vertices) -> S (p, n): the same from a Location already found.
 - interpolate(values, location, faces): a vertex field at located points, NaN outside.
 """
 
 from ._errors import TransferError
 from .barycentric import barycentric_matrix
 from .grid import Grid
-from .locate import Location, interpolate, locate_nodes, locate_points, sample_matrix
+from .locate import Location, interpolate, locate_nodes, locate_points, location_matrix, sample_matrix
 
 __all__ = [
     "Grid",
@@ -39,5 +40,6 @@ __all__ = [
     "interpolate",
     "locate_nodes",
     "locate_points",
+    "location_matrix",
     "sample_matrix",
 ]

@@ -396,13 +396,31 @@ def sample_matrix(points, vertices_uv, faces) -> tuple[sp.csr_matrix, np.ndarray
     verts = as_uv(vertices_uv, "vertices_uv")
     tris = as_faces(faces, verts.shape[0])
     loc = locate_points(points, verts, tris)
-    rows = np.repeat(np.flatnonzero(loc.inside), 3)
-    cols = tris[loc.face[loc.inside]].ravel()
-    data = loc.bary[loc.inside].ravel()
-    s = sp.csr_matrix((data, (rows, cols)), shape=(loc.face.shape[0], verts.shape[0]))
+    return location_matrix(loc, tris, verts.shape[0]), loc.inside
+
+
+def location_matrix(location: Location, faces, n_vertices: int) -> sp.csr_matrix:
+    """S (p, n_vertices), the linear interpolation a Location defines: values = S @ field.
+
+    Row q holds point q's barycentric coordinates on the vertices of its face (explicit zeros
+    dropped); rows of points not inside are empty. ``sample_matrix`` is this after
+    ``locate_points``; a Location kept from before (or some of its rows) gives the same matrix
+    without locating again.
+
+    Raises
+    ------
+    TransferError
+        If faces is not (m, 3) indices into n_vertices vertices.
+    """
+    tris = as_faces(faces, n_vertices)
+    inside = np.asarray(location.inside, dtype=bool)
+    rows = np.repeat(np.flatnonzero(inside), 3)
+    cols = tris[location.face[inside]].ravel()
+    data = location.bary[inside].ravel()
+    s = sp.csr_matrix((data, (rows, cols)), shape=(inside.shape[0], n_vertices))
     s.sum_duplicates()
     s.eliminate_zeros()
-    return s, loc.inside
+    return s
 
 
 def interpolate(values, location: Location, faces) -> np.ndarray:
