@@ -28,7 +28,7 @@ from .model import ForceState
 from .registry import FORCE_KINDS, PROJECTIONS, REGIONS
 from .select import Piece
 from .shapes import distance_to_segment
-from .topology import border_edges, border_loops, distinct, vertex_normals
+from .topology import border_edges, border_loops, distinct, faces_touching, vertex_normals
 from .surface_metric import node_metric
 from .true_edge import Lift, edge_fractions
 
@@ -238,10 +238,19 @@ def lift_nodes(grid: transfer.Grid, cut: Cut, flat: FlatPiece) -> tuple[np.ndarr
     n, m = grid.shape
     loc, rest = _surface_at(grid, flat.lift_uv, flat.lift_faces, flat.lift_points)
     points = cut.points[: cut.n_real]
-    vn = vertex_normals(points, cut.piece.faces, unit=False)
+    held = flat.lift_faces[loc.face[loc.inside]]  # the corners of the triangles that hold nodes
+    # the normals are read at those corners only: summed over the faces around them alone
+    needed = np.zeros(len(flat.lift_uv), dtype=bool)
+    needed[held] = True
+    if flat.lift_values is not None:  # a cut point's normal is from the two ends of its edge
+        rows = flat.lift_values[np.flatnonzero(needed)]
+        needed = np.zeros(len(points), dtype=bool)
+        needed[rows.indices] = True
+    faces = cut.piece.faces
+    vn = vertex_normals(points, faces[faces_touching(faces, needed)], unit=False)
     if flat.lift_values is not None:
         vn = flat.lift_values @ vn
-    corners = vn[flat.lift_faces[loc.face[loc.inside]]]
+    corners = vn[held]
     nn = np.einsum("pk,pkd->pd", loc.bary[loc.inside], corners)
     node_normal = np.full((n * m, 3), np.nan)
     node_normal[loc.inside] = nn / np.maximum(np.linalg.norm(nn, axis=1, keepdims=True), np.finfo(float).tiny)

@@ -171,7 +171,7 @@ def vertices_in_shapes(prep: PreparedMesh, shapes: Sequence[Shape]) -> np.ndarra
     parts = [sample_spheres(s, s.radius / 2) for s in shapes]
     centers = np.concatenate([c for c, _ in parts])
     radii = np.concatenate([np.full(len(c), r) for c, r in parts])
-    hits = prep.tree.query_ball_point(centers, radii)
+    hits = prep.tree.query_ball_point(centers, radii, return_sorted=False)  # sorted once below
     lists = [np.asarray(h, dtype=np.int64) for h in hits]
     cand = distinct(np.concatenate(lists), len(prep.vertices)) if len(lists) > 1 else np.sort(lists[0])
     if cand.size == 0:

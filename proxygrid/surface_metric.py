@@ -17,6 +17,7 @@ from scipy import ndimage
 from solver import Metric, metric_from_nodes
 
 from ._tolerances import METRIC_FLAT_TOL
+from .topology import faces_touching
 
 
 def face_metric(points: np.ndarray, uv: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -67,10 +68,14 @@ def node_metric(shape: tuple[int, int], loc, points: np.ndarray, uv: np.ndarray,
     (``loc``: a `transfer.Location` of the flattened nodes), or None on an isometric map. Without
     ``shear`` (a conformal map) the cross term is left out: the operator keeps its 13-point stencil."""
     m, n = shape
-    vg = vertex_metric(points, uv, faces)
-    g = np.full((m * n, 3), np.nan)
     inside = loc.inside
-    g[inside] = np.einsum("pk,pkc->pc", loc.bary[inside], vg[faces[loc.face[inside]]])
+    held = faces[loc.face[inside]]  # the corners of the triangles that hold nodes
+    needed = np.zeros(len(points), dtype=bool)
+    needed[held] = True
+    # the vertex metric is read at those corners only: averaged over the faces around them alone
+    vg = vertex_metric(points, uv, faces[faces_touching(faces, needed)])
+    g = np.full((m * n, 3), np.nan)
+    g[inside] = np.einsum("pk,pkc->pc", loc.bary[inside], vg[held])
     g = g.reshape(m, n, 3)
     on = np.isfinite(g).all(axis=2) & (g[..., 0] > 0) & (g[..., 2] > 0)
     if not on.any():

@@ -26,6 +26,7 @@ __all__ = [
     "edge_keys",
     "face_adjacency",
     "face_normals",
+    "faces_touching",
     "n_pieces",
     "orient",
     "vertex_normals",
@@ -247,6 +248,13 @@ def orient(faces: np.ndarray) -> Orientation:
     out = faces.copy()
     out[flip] = out[flip][:, [0, 2, 1]]
     return Orientation(out, not bad.any(), count, adj.n_nonmanifold)
+
+
+def faces_touching(faces: np.ndarray, marked: np.ndarray) -> np.ndarray:
+    """(m,) bool: the faces with a corner among the ``marked`` (n,) bool vertices. The sums of
+    the faces around those vertices (`vertex_normals`, an area-weighted mean) taken over these
+    faces alone are the same, bit for bit, as over all."""
+    return marked.take(faces[:, 0]) | marked.take(faces[:, 1]) | marked.take(faces[:, 2])
 
 
 def face_normals(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
