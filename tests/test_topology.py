@@ -66,3 +66,17 @@ _sorted_keys = topology._sorted_keys
 
 def _argsort_only(key, bound):
     return _sorted_keys(key, np.iinfo(np.int64).max)
+
+
+def test_sums_over_the_faces_touching_marked_vertices_are_the_same_bits():
+    from proxygrid.topology import faces_touching, vertex_normals
+
+    rng = np.random.default_rng(4)
+    points = rng.random((200, 3))
+    faces = rng.integers(0, 200, size=(600, 3))
+    marked = rng.random(200) < 0.2
+    near = faces_touching(faces, marked)
+    assert 0 < near.sum() < len(faces)
+    full = vertex_normals(points, faces, unit=False)
+    part = vertex_normals(points, faces[near], unit=False)
+    np.testing.assert_array_equal(part[marked], full[marked])
