@@ -74,8 +74,7 @@ def split_patch(points: np.ndarray, faces: np.ndarray, inside: np.ndarray, shape
     shapes : list of Shape
         The region: spheres or capsules (their union).
     """
-    ins = inside[faces]
-    count = ins.sum(axis=1)
+    count = _corners_inside(faces, inside)
     whole = faces[count == 3]
     cross = faces[(count == 1) | (count == 2)]
     cin = inside[cross]
@@ -108,6 +107,12 @@ def split_patch(points: np.ndarray, faces: np.ndarray, inside: np.ndarray, shape
     )
     cuts = points[edges[:, 0]] + t[:, None] * (points[edges[:, 1]] - points[edges[:, 0]])
     return SplitPatch(np.vstack([points, cuts]), inside_faces, edges, t)
+
+
+def _corners_inside(faces: np.ndarray, inside: np.ndarray) -> np.ndarray:
+    """(m,) how many of each face's corners are inside."""
+    flag = inside.view(np.int8) if inside.dtype == bool else inside.astype(np.int8)
+    return flag.take(faces[:, 0]) + flag.take(faces[:, 1]) + flag.take(faces[:, 2])
 
 
 def exit_fractions(a: np.ndarray, b: np.ndarray, shapes: Sequence[Shape]) -> np.ndarray:
@@ -175,8 +180,8 @@ def cut_piece(prep: PreparedMesh, piece: Piece, shapes: Sequence[Shape], *, proj
 def _inside_part(points: np.ndarray, piece: Piece, shapes: Sequence[Shape]) -> SplitPatch | None:
     # inside by position: a vertex that another piece moves still belongs to this piece's surface
     inside = inside_any(points, shapes)
-    corner = inside[piece.faces]
-    if corner.all() or not corner.any(axis=1).all():
+    count = _corners_inside(piece.faces, inside)
+    if (count == 3).all() or not (count > 0).all():
         return None
     split = split_patch(points, piece.faces, inside, shapes)
     if _inside_pieces(piece, inside) != 1:

@@ -188,8 +188,16 @@ def face_adjacency(faces: np.ndarray) -> Adjacency:
 def n_pieces(adj: Adjacency, m: int, keep: np.ndarray | None = None) -> int:
     """Pieces of the m faces connected through shared edges (manifold or not); with ``keep``
     (p,) bool, through the pairs of faces it keeps only."""
-    f1, f2 = (adj.f1, adj.f2) if keep is None else (adj.f1[keep], adj.f2[keep])
-    graph = sp.csr_matrix((np.ones(len(f1)), (f1, f2)), shape=(m, m))
+    if adj.pair_edge is None:
+        f1, f2 = (adj.f1, adj.f2) if keep is None else (adj.f1[keep], adj.f2[keep])
+        graph = sp.csr_matrix((np.ones(len(f1)), (f1, f2)), shape=(m, m))
+    else:
+        # a row per face, an entry per half-edge: the face across it where a pair starts there
+        # (each sorted half-edge starts one pair at most), else the face itself; no sorting
+        edge, f2 = (adj.pair_edge, adj.f2) if keep is None else (adj.pair_edge[keep], adj.f2[keep])
+        indices = np.repeat(np.arange(m, dtype=np.int64), 3)
+        indices[edge] = f2
+        graph = sp.csr_matrix((np.ones(3 * m), indices, np.arange(0, 3 * m + 1, 3)), shape=(m, m))
     return int(csgraph.connected_components(graph, directed=True, connection="weak")[0])
 
 
