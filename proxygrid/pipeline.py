@@ -148,6 +148,8 @@ def build_region(
 def _by_area(prep: PreparedMesh, pieces: Sequence[Piece]) -> list[Piece]:
     """The pieces by their area in the patch, largest first (ties in the selection's order), so a
     layer is judged against the surface under it: a fine strap follows the coarser body it lies on."""
+    if len(pieces) < 2:
+        return list(pieces)
     area = [float(np.linalg.norm(face_normals(prep.vertices[p.vertices], p.faces), axis=1).sum()) for p in pieces]
     return [pieces[k] for k in sorted(range(len(pieces)), key=lambda k: -area[k])]
 
