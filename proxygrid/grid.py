@@ -28,7 +28,7 @@ from .model import ForceState
 from .registry import FORCE_KINDS, PROJECTIONS, REGIONS
 from .select import Piece
 from .shapes import distance_to_segment
-from .topology import border_edges, border_loops, distinct, faces_touching, vertex_normals
+from .topology import border_edges, border_loops, faces_touching, vertex_normals
 from .surface_metric import node_metric
 from .true_edge import Lift, edge_fractions
 
@@ -223,7 +223,9 @@ def layout(cut: Cut, flat: FlatPiece, states, *, region: str, resolution, spacin
         if cut.split is None:
             inside_uv = flat.uv[cut.piece.inside]
         else:
-            inside_uv = flat.lift_uv[distinct(flat.lift_faces, len(flat.lift_uv))]
+            used = np.zeros(len(flat.lift_uv), dtype=bool)
+            used[flat.lift_faces] = True
+            inside_uv = flat.lift_uv[used]
         farthest = float(np.linalg.norm(inside_uv, axis=1).max()) if inside_uv.size else 0.0
         half = max(float(reach.max()), farthest)
         h, n = grid_size(half, resolution, spacing)
@@ -275,7 +277,7 @@ def _lift_for_edges(grid: transfer.Grid, cut: Cut, flat: FlatPiece, border: np.n
     looks in the faces that touch the border first (a few percent of the patch), then in all."""
     on_border = np.zeros(len(flat.lift_uv), dtype=bool)
     on_border[border] = True
-    border_faces = flat.lift_faces[on_border[flat.lift_faces].any(axis=1)]
+    border_faces = flat.lift_faces[faces_touching(flat.lift_faces, on_border)]
 
     def to_rest(x: np.ndarray) -> np.ndarray:
         at, out = _surface_at(x, flat.lift_uv, border_faces, flat.lift_points)
