@@ -28,7 +28,7 @@ from .registry import FORCE_KINDS, PROJECTIONS, REGIONS
 from .select import Piece
 from .shapes import distance_to_segment
 from .spacing import box_grid_size, grid_size
-from .topology import border_edges, border_loops, vertex_normals
+from .topology import border_edges, border_loops, faces_touching, vertex_normals
 from .surface_metric import node_metric
 from .true_edge import Lift, edge_fractions
 
@@ -85,6 +85,10 @@ class ProxyGrid:
     lift_values: sp.csr_matrix | None = None
     #: The surface's metric on the grid (`proxygrid.surface_metric`); None on a flat piece.
     metric: Metric | None = None
+    #: Where every node lies in ``lift_faces`` (`transfer.locate_nodes`, in the nodes' flat order),
+    #: kept from lifting them so a moving force's state is carried onto the grid without locating
+    #: them again (`proxygrid.writeback.onto_nodes`); None: locate them when asked.
+    node_location: transfer.Location | None = None
 
     @property
     def h(self) -> float:
@@ -117,11 +121,15 @@ class ProxyGrid:
             f[hit] += s.magnitude * weight[hit][:, None] * along
         return f
 
-def _surface_at(x: np.ndarray, uv: np.ndarray, faces: np.ndarray, points: np.ndarray):
-    """(Location, (len(x), 3) rest positions): (u,v) points lifted to the surface through the
-    faces, by barycentric interpolation (NaN where no face holds a point)."""
-    loc = transfer.locate_points(x, uv, faces)
-    rest = np.full((len(x), 3), np.nan)
+def _surface_at(x: np.ndarray | transfer.Grid, uv: np.ndarray, faces: np.ndarray, points: np.ndarray):
+    """(Location, (len(x), 3) rest positions): (u,v) points (or a grid's nodes, in flat order)
+    lifted to the surface through the faces, by barycentric interpolation (NaN where no face holds
+    a point)."""
+    if isinstance(x, transfer.Grid):
+        loc = transfer.locate_nodes(x, uv, faces)
+    else:
+        loc = transfer.locate_points(x, uv, faces)
+    rest = np.full((len(loc.face), 3), np.nan)
     rest[loc.inside] = np.einsum("pk,pkd->pd", loc.bary[loc.inside], points[faces[loc.face[loc.inside]]])
     return loc, rest
 
@@ -188,7 +196,12 @@ def layout(cut: Cut, flat: FlatPiece, states, *, region: str, resolution, spacin
     else:
         reach = _reach(cut.points[: cut.n_real], flat.uv, states, cut.shapes)
         # the part inside reaches the region's edge (its cut points), not only its vertices
-        inside_uv = flat.uv[cut.piece.inside] if cut.split is None else flat.lift_uv[np.unique(flat.lift_faces)]
+        if cut.split is None:
+            inside_uv = flat.uv[cut.piece.inside]
+        else:
+            used = np.zeros(len(flat.lift_uv), dtype=bool)
+            used[flat.lift_faces] = True
+            inside_uv = flat.lift_uv[used]
         farthest = float(np.linalg.norm(inside_uv, axis=1).max()) if inside_uv.size else 0.0
         half = max(float(reach.max()), farthest)
         h, n = grid_size(half, resolution, spacing)
@@ -201,12 +214,21 @@ def lift_nodes(grid: transfer.Grid, cut: Cut, flat: FlatPiece) -> tuple[np.ndarr
     field is smooth across faces), NaN off the patch; and where the nodes were found (a
     `transfer.Location` in the lift triangles)."""
     n, m = grid.shape
-    loc, rest = _surface_at(grid.node_uv().reshape(-1, 2), flat.lift_uv, flat.lift_faces, flat.lift_points)
+    loc, rest = _surface_at(grid, flat.lift_uv, flat.lift_faces, flat.lift_points)
     points = cut.points[: cut.n_real]
-    vn = vertex_normals(points, cut.piece.faces, unit=False)
+    held = flat.lift_faces[loc.face[loc.inside]]  # the corners of the triangles that hold nodes
+    # the normals are read at those corners only: summed over the faces around them alone
+    needed = np.zeros(len(flat.lift_uv), dtype=bool)
+    needed[held] = True
+    if flat.lift_values is not None:  # a cut point's normal is from the two ends of its edge
+        rows = flat.lift_values[np.flatnonzero(needed)]
+        needed = np.zeros(len(points), dtype=bool)
+        needed[rows.indices] = True
+    faces = cut.piece.faces
+    vn = vertex_normals(points, faces[faces_touching(faces, needed)], unit=False)
     if flat.lift_values is not None:
         vn = flat.lift_values @ vn
-    corners = vn[flat.lift_faces[loc.face[loc.inside]]]
+    corners = vn[held]
     nn = np.einsum("pk,pkd->pd", loc.bary[loc.inside], corners)
     node_normal = np.full((n * m, 3), np.nan)
     node_normal[loc.inside] = nn / np.maximum(np.linalg.norm(nn, axis=1, keepdims=True), np.finfo(float).tiny)
@@ -231,7 +253,7 @@ def _lift_for_edges(grid: transfer.Grid, cut: Cut, flat: FlatPiece, border: np.n
     looks in the faces that touch the border first (a few percent of the patch), then in all."""
     on_border = np.zeros(len(flat.lift_uv), dtype=bool)
     on_border[border] = True
-    border_faces = flat.lift_faces[on_border[flat.lift_faces].any(axis=1)]
+    border_faces = flat.lift_faces[faces_touching(flat.lift_faces, on_border)]
 
     def to_rest(x: np.ndarray) -> np.ndarray:
         at, out = _surface_at(x, flat.lift_uv, border_faces, flat.lift_points)
@@ -269,5 +291,5 @@ def build_grid(
         grid=grid, active=active, node_rest=rest, moved=piece.vertices[moved_local], W=None,
         normal=flat.normal, method=flat.method, uv=flat.uv, piece=piece, edge=edge,
         node_normal=node_normal, lift_uv=flat.lift_uv, lift_faces=flat.lift_faces,
-        lift_values=flat.lift_values, metric=metric,
+        lift_values=flat.lift_values, metric=metric, node_location=loc,
     )

@@ -21,7 +21,7 @@ from scipy.spatial import cKDTree
 from .registry import FORCE_KINDS, REGIONS
 from .shapes import Shape, inside_any, overlap, sample_spheres
 from ._tolerances import FOLD_PARTS_MAX
-from .topology import face_adjacency, face_normals
+from .topology import Adjacency, compact, distinct, face_adjacency, face_normals
 
 
 @dataclass(eq=False)
@@ -75,12 +75,16 @@ class Piece(NamedTuple):
     enclosed : bool
         Every vertex inside: a closed piece, or an open sheet wholly inside, with no part outside
         the region to hold it (left unmoved).
+    adjacency : Adjacency or None
+        The faces' `proxygrid.topology.face_adjacency` where the selection made it already (a
+        patch of one piece), so the stages after need not make it again; None otherwise.
     """
 
     vertices: np.ndarray
     faces: np.ndarray
     inside: np.ndarray
     enclosed: bool
+    adjacency: Adjacency | None = None
 
 
 def vertices_in_spheres(prep: PreparedMesh, spheres: list[Sphere]) -> np.ndarray:
@@ -106,15 +110,19 @@ def select_pieces(prep: PreparedMesh, inside_ids: np.ndarray) -> list[Piece]:
     """
     if inside_ids.size == 0:
         return []
-    face_ids = np.unique(prep.incidence[inside_ids].indices)
+    face_ids = distinct(prep.incidence[inside_ids].indices, len(prep.faces))
     if face_ids.size == 0:
         return []
-    faces = prep.faces[face_ids]
+    faces = prep.faces.take(face_ids, axis=0)
     m = len(faces)
-    nbr = face_adjacency(faces).nbr  # faces adjacent through manifold edges
-    own, side = np.nonzero(nbr >= 0)
-    graph = sp.coo_matrix((np.ones(len(own)), (own, nbr[own, side])), shape=(m, m))
+    adjacency = face_adjacency(faces)
+    nbr = adjacency.nbr  # faces adjacent through manifold edges
+    # each face's row: its neighbours (itself across an edge without one), no conversion needed
+    indices = np.where(nbr >= 0, nbr, np.arange(m)[:, None]).ravel()
+    graph = sp.csr_matrix((np.ones(3 * m), indices, np.arange(0, 3 * m + 1, 3)), shape=(m, m))
     count, labels = connected_components(graph, directed=False)
+    if count == 1:
+        return [_claim(prep, [faces], np.array([m]), inside_ids)[0]._replace(adjacency=adjacency)]
     f_order = np.argsort(labels, kind="stable")
     f_bounds = np.searchsorted(labels[f_order], np.arange(count + 1))
     piece_faces = [faces[f_order[f_bounds[k] : f_bounds[k + 1]]] for k in range(count)]
@@ -136,21 +144,22 @@ def _claim(prep: PreparedMesh, piece_faces: list[np.ndarray], sizes: np.ndarray,
     pieces = []
     for k in order:
         pf = piece_faces[k]
-        verts = np.unique(pf.ravel())
+        verts, local = compact(pf, len(prep.vertices))
         inside = np.isin(verts, inside_ids, assume_unique=True)
         enclosed = bool(inside.all())
         if not enclosed:
             if claimed.size:
                 inside &= ~np.isin(verts, claimed, assume_unique=True)
-            claimed = np.union1d(claimed, verts[inside])
-        pieces.append(Piece(verts, np.searchsorted(verts, pf), inside, enclosed))
+            claimed = verts[inside] if not claimed.size else distinct(np.concatenate([claimed, verts[inside]]),
+                                                                        len(prep.vertices))
+        pieces.append(Piece(verts, local, inside, enclosed))
     return pieces
 
 
 def _position_key(vertices: np.ndarray, piece_faces: np.ndarray) -> tuple[float, ...]:
     """The positions of a piece's vertices in lexicographic order, flattened: the same whatever the
     numbering, so pieces of equal size are ordered by where they are."""
-    p = vertices[np.unique(piece_faces.ravel())]
+    p = vertices[distinct(piece_faces, len(vertices))]
     return tuple(p[np.lexsort(p.T[::-1])].ravel().tolist())
 
 
@@ -162,9 +171,9 @@ def vertices_in_shapes(prep: PreparedMesh, shapes: Sequence[Shape]) -> np.ndarra
     parts = [sample_spheres(s, s.radius / 2) for s in shapes]
     centers = np.concatenate([c for c, _ in parts])
     radii = np.concatenate([np.full(len(c), r) for c, r in parts])
-    hits = prep.tree.query_ball_point(centers, radii)
+    hits = prep.tree.query_ball_point(centers, radii, return_sorted=False)  # sorted once below
     lists = [np.asarray(h, dtype=np.int64) for h in hits]
-    cand = np.unique(np.concatenate(lists)) if len(lists) > 1 else np.sort(lists[0])
+    cand = distinct(np.concatenate(lists), len(prep.vertices)) if len(lists) > 1 else np.sort(lists[0])
     if cand.size == 0:
         return cand
     return cand[inside_any(prep.vertices[cand], shapes)]
@@ -248,7 +257,7 @@ def split_at_folds(prep: PreparedMesh, piece: Piece, anchor: np.ndarray) -> list
     ref = normals[int(np.argmin(np.linalg.norm(centroids - anchor, axis=1)))]
     side = normals @ ref >= 0
     m = len(piece.faces)
-    nbr = face_adjacency(piece.faces).nbr
+    nbr = (piece.adjacency if piece.adjacency is not None else face_adjacency(piece.faces)).nbr
     own, k = np.nonzero(nbr >= 0)
     other = nbr[own, k]
     same = side[own] == side[other]

@@ -20,14 +20,45 @@ __all__ = [
     "border_edges",
     "border_halfedges",
     "border_loops",
+    "compact",
     "cycle_order",
+    "distinct",
     "edge_keys",
     "face_adjacency",
     "face_normals",
+    "faces_touching",
     "n_pieces",
     "orient",
     "vertex_normals",
 ]
+
+
+def distinct(values: np.ndarray, n: int) -> np.ndarray:
+    """np.unique(values) for ints in [0, n): the sorted distinct values, found through a scratch
+    array of n slots touched only where the values point (no sort of all the values, no pass over
+    n), so a region's ids cost what the region holds, not what the mesh does."""
+    values = np.asarray(values, dtype=np.int64).ravel()
+    slot = np.empty(n, dtype=np.int64)  # never read where not written: no need to clear it
+    pos = np.arange(values.size, dtype=np.int64)
+    slot[values] = pos
+    out = values[slot[values] == pos]  # one position per distinct value holds its slot
+    out.sort()
+    return out
+
+
+def compact(values: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """np.unique(values, return_inverse=True) for ints in [0, n), as `distinct`: the sorted
+    distinct values and, in ``values``' shape, each value's index among them (a compact
+    renumbering, e.g. of a patch's faces onto its own vertices)."""
+    values = np.asarray(values, dtype=np.int64)
+    flat = values.ravel()
+    slot = np.empty(n, dtype=np.int64)
+    pos = np.arange(flat.size, dtype=np.int64)
+    slot[flat] = pos
+    out = flat[slot[flat] == pos]
+    out.sort()
+    slot[out] = np.arange(out.size, dtype=np.int64)
+    return out, slot[flat].reshape(values.shape)
 
 
 def edge_keys(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
@@ -103,16 +134,35 @@ class Adjacency(NamedTuple):
     f1: np.ndarray  # (p,) every pair of faces sharing an edge, manifold or not (for pieces)
     f2: np.ndarray
     n_nonmanifold: int  # edges with three faces or more
+    pair_edge: np.ndarray | None = None  # (p,) the half-edge (3 f1 + j) of f1 on the edge it shares with f2
+
+
+def _sorted_keys(key: np.ndarray, bound: int) -> tuple[np.ndarray, np.ndarray]:
+    """(order, key[order]): the keys (in [0, bound)) sorted, ties by position. One sort of
+    key * len + position (all distinct, several times faster than an argsort) when that fits in
+    an int64, an argsort otherwise."""
+    k = len(key)
+    if k and bound <= np.iinfo(np.int64).max // k - 1:
+        comp = key * k + np.arange(k, dtype=np.int64)
+        comp.sort()
+        order = comp % k
+        return order, key.take(order)
+    order = np.argsort(key, kind="stable")
+    return order, key.take(order)
 
 
 def face_adjacency(faces: np.ndarray) -> Adjacency:
     """Faces across each edge, from the sorted undirected edge keys."""
     m = len(faces)
-    a = faces.ravel()
-    b = faces[:, [1, 2, 0]].ravel()
-    key = edge_keys(a, b, int(faces.max()) + 1)
-    order = np.argsort(key)
-    ks = key[order]
+    f = np.asarray(faces, dtype=np.int64)
+    a = f.ravel()
+    nxt_corner = np.empty_like(f)
+    nxt_corner[:, :2] = f[:, 1:]
+    nxt_corner[:, 2] = f[:, 0]
+    b = nxt_corner.ravel()
+    n = int(f.max()) + 1
+    key = edge_keys(a, b, n)
+    order, ks = _sorted_keys(key, n * n)
     eq = np.zeros(len(ks) + 1, dtype=bool)  # eq[i]: sorted half-edges i and i + 1 share an edge
     np.equal(ks[1:], ks[:-1], out=eq[:-2])
     prev = np.concatenate([[False], eq[:-3]])
@@ -131,12 +181,23 @@ def face_adjacency(faces: np.ndarray) -> Adjacency:
         f1=order[idx] // 3,
         f2=order[idx + 1] // 3,
         n_nonmanifold=int(np.count_nonzero(eq[:-2] & ~prev & nxt)),
+        pair_edge=order[idx],
     )
 
 
-def n_pieces(adj: Adjacency, m: int) -> int:
-    """Pieces of the m faces connected through shared edges (manifold or not)."""
-    graph = sp.csr_matrix((np.ones(len(adj.f1)), (adj.f1, adj.f2)), shape=(m, m))
+def n_pieces(adj: Adjacency, m: int, keep: np.ndarray | None = None) -> int:
+    """Pieces of the m faces connected through shared edges (manifold or not); with ``keep``
+    (p,) bool, through the pairs of faces it keeps only."""
+    if adj.pair_edge is None:
+        f1, f2 = (adj.f1, adj.f2) if keep is None else (adj.f1[keep], adj.f2[keep])
+        graph = sp.csr_matrix((np.ones(len(f1)), (f1, f2)), shape=(m, m))
+    else:
+        # a row per face, an entry per half-edge: the face across it where a pair starts there
+        # (each sorted half-edge starts one pair at most), else the face itself; no sorting
+        edge, f2 = (adj.pair_edge, adj.f2) if keep is None else (adj.pair_edge[keep], adj.f2[keep])
+        indices = np.repeat(np.arange(m, dtype=np.int64), 3)
+        indices[edge] = f2
+        graph = sp.csr_matrix((np.ones(3 * m), indices, np.arange(0, 3 * m + 1, 3)), shape=(m, m))
     return int(csgraph.connected_components(graph, directed=True, connection="weak")[0])
 
 
@@ -197,10 +258,24 @@ def orient(faces: np.ndarray) -> Orientation:
     return Orientation(out, not bad.any(), count, adj.n_nonmanifold)
 
 
+def faces_touching(faces: np.ndarray, marked: np.ndarray) -> np.ndarray:
+    """(m,) bool: the faces with a corner among the ``marked`` (n,) bool vertices. The sums of
+    the faces around those vertices (`vertex_normals`, an area-weighted mean) taken over these
+    faces alone are the same, bit for bit, as over all."""
+    return marked.take(faces[:, 0]) | marked.take(faces[:, 1]) | marked.take(faces[:, 2])
+
+
 def face_normals(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(m, 3) (p1 - p0) x (p2 - p0) per face: twice its area times its unit normal, in its winding."""
-    p = points[faces]
-    return np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    points, faces = np.asarray(points), np.asarray(faces)
+    p0, p1, p2 = (points.take(faces[:, k], axis=0) for k in range(3))
+    a, b = p1 - p0, p2 - p0
+    out = np.empty((len(faces), 3), dtype=a.dtype)
+    # np.cross's products, written out: the same bits, without its reshaping
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
 
 
 def vertex_normals(points: np.ndarray, faces: np.ndarray, *, unit: bool = True, incidence=None) -> np.ndarray:
