@@ -29,6 +29,7 @@ STUDIES = (
     ("libigl", "study_libigl"),
     ("transfer", "study_transfer"),
     ("speed", "study_speed"),
+    ("lattice", "study_lattice"),
 )
 DEFAULT_OUT = Path("bench-out")
 

@@ -30,7 +30,7 @@ def decreasing(values, slack=1.0):
 
 def test_every_study_ran_and_wrote_its_tables(suite):
     results, out = suite
-    assert list(results) == ["solver", "timestep", "pipeline", "thesis", "libigl", "transfer", "speed"]
+    assert list(results) == ["solver", "timestep", "pipeline", "thesis", "libigl", "transfer", "speed", "lattice"]
     summary = json.loads((out / "summary.json").read_text())
     assert summary["quick"] is True and set(summary["studies"]) == set(results)
     for name, res in results.items():
@@ -141,6 +141,15 @@ def test_speed_figures_run_and_are_sane(suite):
     assert key["held_fps"] > 0 and key["moving_fps"] > 0 and key["moving_growth"] > 0, key
     assert [r["subdivisions"] for r in res.tables["density"]] == [0, 1]
     assert len(res.tables["targets"]) == 4 and all(isinstance(r["met"], bool) for r in res.tables["targets"])
+
+
+def test_lattice_figures_run_and_are_sane(suite):
+    """Study 7b (issue 16): on a dense cap the lattice map's deform is the full map's to within 1 % of
+    the peak at every density (their speed is not checked)."""
+    rows = suite[0]["lattice"].tables["lattice"]
+    assert [r["vertices"] for r in rows] == [121**2, 181**2]
+    assert all(r["gap_of_peak"] < 0.01 and r["region_vertices"] > 0 for r in rows), rows
+    assert all(r["lattice_ms"] > 0 and r["full_ms"] > 0 for r in rows), rows
 
 
 def test_command_line_rejects_an_unknown_study(tmp_path):
