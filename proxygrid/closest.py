@@ -14,6 +14,7 @@ import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 from ._tolerances import CLOSEST_CANDIDATES, TINY
+from .topology import face_centroids
 
 
 class Closest(NamedTuple):
@@ -81,7 +82,7 @@ def closest_on_surface(points: np.ndarray, vertices: np.ndarray, faces: np.ndarr
     if n == 0 or m == 0:
         return Closest(np.full(n, np.inf), np.zeros(n, dtype=np.int64), np.zeros((n, 3)))
     k = min(CLOSEST_CANDIDATES, m)
-    _, near_faces = cKDTree(vertices[faces].mean(axis=1)).query(points, k=k)
+    _, near_faces = cKDTree(face_centroids(vertices, faces)).query(points, k=k)
     near_faces = np.asarray(near_faces, dtype=np.int64).reshape(n, k)
     used = np.unique(faces)
     _, near = cKDTree(vertices[used]).query(points)

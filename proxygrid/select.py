@@ -21,7 +21,7 @@ from scipy.spatial import cKDTree
 from .registry import FORCE_KINDS, REGIONS
 from .shapes import Shape, inside_any, overlap, sample_spheres
 from ._tolerances import FOLD_PARTS_MAX
-from .topology import Adjacency, compact, distinct, face_adjacency, face_normals
+from .topology import Adjacency, compact, distinct, face_adjacency, face_centroids, face_normals
 
 
 @dataclass(eq=False)
@@ -253,7 +253,7 @@ def split_at_folds(prep: PreparedMesh, piece: Piece, anchor: np.ndarray) -> list
     two to FOLD_PARTS_MAX parts (its fold is not a turn-over)."""
     points = prep.vertices[piece.vertices]
     normals = face_normals(points, piece.faces)
-    centroids = points[piece.faces].mean(axis=1)
+    centroids = face_centroids(points, piece.faces)
     ref = normals[int(np.argmin(np.linalg.norm(centroids - anchor, axis=1)))]
     side = normals @ ref >= 0
     m = len(piece.faces)

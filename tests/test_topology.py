@@ -80,3 +80,23 @@ def test_sums_over_the_faces_touching_marked_vertices_are_the_same_bits():
     full = vertex_normals(points, faces, unit=False)
     part = vertex_normals(points, faces[near], unit=False)
     np.testing.assert_array_equal(part[marked], full[marked])
+
+
+def test_face_centroids_are_the_mean_of_the_corners_to_the_bit():
+    from proxygrid.topology import face_centroids
+
+    rng = np.random.default_rng(7)
+    points = rng.normal(size=(500, 3)) * 1e3
+    faces = rng.integers(0, 500, size=(2000, 3))
+    np.testing.assert_array_equal(face_centroids(points, faces), points[faces].mean(axis=1))
+
+
+def test_signed_areas_by_coordinate_are_the_same_bits():
+    from proxygrid.flatten.geometry import signed_areas
+
+    rng = np.random.default_rng(8)
+    uv = rng.normal(size=(300, 2))
+    faces = rng.integers(0, 300, size=(1000, 3))
+    q0, q1, q2 = uv[faces[:, 0]], uv[faces[:, 1]], uv[faces[:, 2]]
+    d1, d2 = q1 - q0, q2 - q0
+    np.testing.assert_array_equal(signed_areas(uv, faces), 0.5 * (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]))

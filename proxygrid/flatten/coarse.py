@@ -23,7 +23,7 @@ import scipy.sparse as sp
 from scipy.linalg import cho_solve_banded, cholesky_banded
 
 from .._tolerances import COARSE_EDGES, COARSE_ENERGY, COARSE_LATTICE
-from ..topology import border_edges
+from ..topology import border_edges, face_centroids
 from .geometry import PatchGeometry, flipped, signed_areas
 
 
@@ -34,7 +34,7 @@ def worth_it(patch: PatchGeometry, detail: float | None) -> bool:
     if detail is None or not detail > 0:
         return False
     fc = patch.faces
-    e = patch.points[fc[:, 1]] - patch.points[fc[:, 0]]
+    e = patch.points.take(fc[:, 1], axis=0) - patch.points.take(fc[:, 0], axis=0)
     edge = float(np.median(np.sqrt(np.einsum("ij,ij->i", e, e))))
     if COARSE_LATTICE * detail < COARSE_EDGES * edge:
         return False
@@ -50,7 +50,7 @@ def provisional_map(patch: PatchGeometry, center) -> np.ndarray | None:
     that flips no face of nonzero area."""
     pts, fc = patch.points, patch.faces
     if center is None:
-        center = (patch.area / patch.area.sum()) @ pts[fc].mean(axis=1)
+        center = (patch.area / patch.area.sum()) @ face_centroids(pts, fc)
     pole = int(np.argmin(np.einsum("ij,ij->i", pts - center, pts - center)))
     for make in (_azimuthal, _on_sphere):
         u0 = make(patch, pole)
@@ -80,7 +80,7 @@ def _azimuthal(patch: PatchGeometry, pole: int) -> np.ndarray | None:
     plane of the faces near the pole (within a quarter of the patch's reach): the identity on a
     plane, Lambert's equal-area map on a sphere."""
     pts, fc = patch.points, patch.faces
-    cen = pts[fc].mean(axis=1) - pts[pole]
+    cen = face_centroids(pts, fc) - pts[pole]
     reach = np.sqrt(np.einsum("ij,ij->i", cen, cen))
     normal = patch.cross[reach <= 0.25 * reach.max()].sum(axis=0)
     size = np.linalg.norm(normal)

@@ -61,8 +61,8 @@ def patch_geometry(vertices: np.ndarray, faces: np.ndarray) -> PatchGeometry:
     remap = np.cumsum(mark) - 1
     fc = remap[faces]
     pts = vertices[used]
-    p0 = pts[fc[:, 0]]
-    e1, e2 = pts[fc[:, 1]] - p0, pts[fc[:, 2]] - p0
+    p0 = pts.take(fc[:, 0], axis=0)
+    e1, e2 = pts.take(fc[:, 1], axis=0) - p0, pts.take(fc[:, 2], axis=0) - p0
     cross = cross_rows(e1, e2)
     area = 0.5 * np.sqrt(np.einsum("ij,ij->i", cross, cross))
     total = area.sum()
@@ -98,9 +98,11 @@ def scatter(patch: PatchGeometry, n: int, uv_local: np.ndarray) -> np.ndarray:
 
 def signed_areas(uv: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(m,) signed uv areas, counter-clockwise positive."""
-    q0, q1, q2 = uv[faces[:, 0]], uv[faces[:, 1]], uv[faces[:, 2]]
-    d1, d2 = q1 - q0, q2 - q0
-    return 0.5 * (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
+    # by coordinate: gathers of contiguous columns (the same products, the same bits)
+    u, v = np.ascontiguousarray(uv[:, 0]), np.ascontiguousarray(uv[:, 1])
+    f0, f1, f2 = faces[:, 0], faces[:, 1], faces[:, 2]
+    u0, v0 = u.take(f0), v.take(f0)
+    return 0.5 * ((u.take(f1) - u0) * (v.take(f2) - v0) - (v.take(f1) - v0) * (u.take(f2) - u0))
 
 
 def flipped(s: np.ndarray) -> np.ndarray:
@@ -120,7 +122,7 @@ def plane_fit(patch: PatchGeometry) -> tuple[np.ndarray, np.ndarray]:
     ref = patch.points.mean(axis=0)
     pts = patch.points - ref
     fc = patch.faces
-    s = pts[fc[:, 0]] + pts[fc[:, 1]] + pts[fc[:, 2]]
+    s = pts.take(fc[:, 0], axis=0) + pts.take(fc[:, 1], axis=0) + pts.take(fc[:, 2], axis=0)
     w = patch.area / patch.area.sum()
     centroid = w @ s / 3.0
     # Exact integral over each triangle: int x x^T dA = A/12 (sum p_i p_i^T + s s^T); the first

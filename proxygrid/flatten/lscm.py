@@ -9,7 +9,7 @@ from scipy.sparse.linalg import splu
 
 from .._errors import ProxygridError
 from ..registry import PROJECTIONS
-from ..topology import face_adjacency, n_pieces
+from ..topology import face_adjacency, face_centroids, n_pieces
 from .._tolerances import ND_MIN
 from .ordering import nested_dissection
 from . import coarse
@@ -31,7 +31,7 @@ def default_pins(patch: PatchGeometry) -> tuple[int, int]:
     pts = patch.points
     # the axis of the surface's own area (face centroids weighted by area), not of the vertices,
     # so that it does not depend on where the mesh is dense
-    cen = pts[patch.faces].mean(axis=1)
+    cen = face_centroids(pts, patch.faces)
     w = patch.area / patch.area.sum()
     mean = w @ cen
     c = cen - mean
@@ -49,8 +49,8 @@ def default_pins(patch: PatchGeometry) -> tuple[int, int]:
 def _coefficients(patch: PatchGeometry) -> np.ndarray:
     """(m, 3) complex: per face, the residual's coefficients on its three corners' U = u + i v."""
     pts, fc = patch.points, patch.faces
-    p0 = pts[fc[:, 0]]
-    e1, e2 = pts[fc[:, 1]] - p0, pts[fc[:, 2]] - p0
+    p0 = pts.take(fc[:, 0], axis=0)
+    e1, e2 = pts.take(fc[:, 1], axis=0) - p0, pts.take(fc[:, 2], axis=0) - p0
     ok = ~patch.degenerate
     # Each face in its own orthonormal frame, counter-clockwise: z0 = 0, z1 = x1, z2 = x2 + i y2.
     l1 = np.sqrt(np.einsum("ij,ij->i", e1, e1))

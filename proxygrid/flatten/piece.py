@@ -19,6 +19,7 @@ from .._tolerances import INSIDE_SAMPLES
 from ..cut import Cut, SplitPatch
 from ..registry import FORCE_KINDS, PROJECTIONS, REGIONS
 from ..shapes import inside_any, sample_spheres
+from ..topology import face_normals
 from .geometry import signed_areas
 from . import flatten  # the package's map: the projection asked for, its fallbacks, the last resort
 
@@ -134,8 +135,7 @@ def inside_scale(points: np.ndarray, faces: np.ndarray, uv: np.ndarray, shapes=N
     whole, faces with none not at all (the shapes are convex, or unions of convex ones), and faces
     across the edge by the share of barycentric samples inside.
     """
-    tri = points[faces]
-    a3 = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    a3 = 0.5 * np.linalg.norm(face_normals(points, faces), axis=1)
     a2 = np.abs(signed_areas(uv, faces))
     if shapes is None:
         num, den = float(a3.sum()), float(a2.sum())
@@ -147,7 +147,7 @@ def inside_scale(points: np.ndarray, faces: np.ndarray, uv: np.ndarray, shapes=N
         k = INSIDE_SAMPLES
         ij = np.array([(i, j) for i in range(k) for j in range(k - i)], dtype=float) + 1.0 / 3.0
         bary = np.column_stack([ij[:, 0] / k, ij[:, 1] / k, 1.0 - ij.sum(axis=1) / k])
-        samples = np.einsum("sk,fkd->fsd", bary, tri[cross]).reshape(-1, 3)
+        samples = np.einsum("sk,fkd->fsd", bary, points[faces[cross]]).reshape(-1, 3)
         frac[cross] = inside_any(samples, shapes).reshape(len(cross), -1).mean(axis=1)
     num, den = float((a3 * frac).sum()), float((a2 * frac).sum())
     return float(np.sqrt(num / den)) if num > 0 and den > 0 else 1.0
