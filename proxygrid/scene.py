@@ -250,8 +250,10 @@ class Scene:
             unmoved=list(report.skipped), followed=list(report.followed), warnings=list(report.warnings),
         )
         emit(stats.warnings, self._warned)
-        d = self.mesh.unweld(result.displacement)
-        return Frame(int(frame), self.mesh.vertices + d, d, stats)
+        # the arrays made when first read, from the rows that moved (as a frame's)
+        loaded = self._copies(np.flatnonzero(result.moved(len(result.displacement))))
+        rows = result.displacement[self.mesh.weld_index[loaded]]
+        return Frame(int(frame), stats=stats, arrays=FrameArrays(self._rest, loaded, rows))
 
     def summary(self) -> RunSummary:
         """What the run did so far: frames, solves, factorizations, substeps, skipped frames by
