@@ -11,8 +11,10 @@ KD-tree, the same region (the open ball), the same load (a pressure on the verti
 force radius), D = 1.
 
 - Flat, randomly triangulated sheets (a jittered lattice, Delaunay) under a uniform load over the whole
-  deformation disc: the clamped circular plate, w = q (a^2 - r^2)^2 / (64 D); error = the largest error
-  at the region's vertices relative to w(0); several mesh densities and grid resolutions.
+  deformation disc, proxygrid with its default projection (conformal; on the denser sheets the map at
+  the grid's scale, `proxygrid.flatten.coarse`): the clamped circular plate,
+  w = q (a^2 - r^2)^2 / (64 D); error = the largest error at the region's vertices relative to w(0);
+  several mesh densities and grid resolutions.
 - The bunny (0 to 2 subdivisions), conformal flattening, at two sites: its back (the flattest of 300
   seeded vertices) and the tip of an ear (its highest point, the site of benchmarks.scene_fps, a
   strongly curved cap): the agreement between the two (their largest difference relative to libigl's
@@ -31,6 +33,7 @@ import numpy as np
 import scipy.sparse as sp
 
 import proxygrid as pg
+from proxygrid.registry import DEFAULT_PROJECTION
 from proxygrid.select import prepared
 from solver import Coefficients, static_solve
 
@@ -123,7 +126,8 @@ def flat_sheets(quick: bool) -> list[dict]:
                      "total_ms": 1e3 * t_igl, "solve_ms": 1e3 * info["solve"]})
         for res in resolutions:
             t_pg, (w_pg, pinfo) = best_of(
-                lambda res=res, mesh=mesh: pg_static(mesh, center, [0, 0, 1], q, 2 * a, a, res, "planar"), 3, 5.0)
+                lambda res=res, mesh=mesh: pg_static(mesh, center, [0, 0, 1], q, 2 * a, a, res, DEFAULT_PROJECTION),
+                3, 5.0)
             rows.append({"method": "proxygrid", "sheet_vertices": len(V), "region_vertices": pinfo["region_vertices"],
                          "resolution": res, "error": err(w_pg), "peak_error": abs(w_pg[:, 2].max() / w0 - 1),
                          "total_ms": 1e3 * t_pg, "solve_ms": 1e3 * pinfo["solve"]})

@@ -168,3 +168,7 @@ COARSE_ENERGY = 1e-3
 """... and kept where its conformal energy per unit of its area is at most this (the full LSCM of a
 smooth patch: 1e-6 to 3e-4; the lattice's on caps up to 130 degrees: 5e-6 to 3e-4; on a bunny region
 the lattice could not follow, 1.4e-2)."""
+COARSE_CONE = 0.05
+"""... and tried only where no vertex inside the patch has an angle defect above this (radians): a
+cone point, whose map's scale goes like a power of the distance (a smooth dense cap: 3e-5; the
+twice-subdivided bunny, whose scan's every original vertex is one: up to 0.2)."""

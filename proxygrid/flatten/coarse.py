@@ -22,7 +22,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.linalg import cho_solve_banded, cholesky_banded
 
-from .._tolerances import COARSE_EDGES, COARSE_ENERGY, COARSE_LATTICE
+from .._tolerances import COARSE_CONE, COARSE_EDGES, COARSE_ENERGY, COARSE_LATTICE
 from ..topology import border_edges, face_centroids
 from .geometry import PatchGeometry, flipped, signed_areas
 
@@ -39,8 +39,30 @@ def worth_it(patch: PatchGeometry, detail: float | None) -> bool:
     if COARSE_LATTICE * detail < COARSE_EDGES * edge:
         return False
     # Euler characteristic V - E + F with E = (3 F + border edges) / 2: 1 for a disk
-    border = len(border_edges(fc, len(patch.points)))
-    return 2 * len(patch.points) - len(fc) - border == 2
+    border = border_edges(fc, len(patch.points))
+    if 2 * len(patch.points) - len(fc) - len(border) != 2:
+        return False
+    return _largest_cone(patch, border) <= COARSE_CONE
+
+
+def _largest_cone(patch: PatchGeometry, border: np.ndarray) -> float:
+    """The largest angle defect |2 pi - the angles round it| of a vertex inside the patch: where the
+    conformal map's scale goes like a power of the distance (a cone point), which a map at the grid's
+    scale does not follow. A smooth dense surface has defects of its curvature times a vertex's area;
+    a scan's noise or a coarse polyhedron subdivided flat has them at every original vertex."""
+    pts, fc = patch.points, patch.faces
+    corners = [pts.take(fc[:, i], axis=0) for i in range(3)]
+    twice_area = 2.0 * patch.area
+    total = np.zeros(len(pts))
+    for i in range(3):
+        u = corners[(i + 1) % 3] - corners[i]
+        v = corners[(i + 2) % 3] - corners[i]
+        # the angle at the corner from its cross and dot products (no arccos of a rounded cosine)
+        angle = np.arctan2(twice_area, np.einsum("ij,ij->i", u, v))
+        total += np.bincount(fc[:, i], weights=angle, minlength=len(pts))
+    inside = np.ones(len(pts), dtype=bool)
+    inside[border.ravel()] = False
+    return float(np.abs(2 * np.pi - total[inside]).max()) if inside.any() else 0.0
 
 
 def provisional_map(patch: PatchGeometry, center) -> np.ndarray | None:
