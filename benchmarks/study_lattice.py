@@ -1,6 +1,6 @@
 """Study 7b, issue 16: the conformal map at the grid's scale (`proxygrid.flatten.coarse`) on dense meshes.
 
-    python -m benchmarks.study_lattice [--quick]
+    python -m benchmarks.study_lattice [--quick] [--out DIR]
 
 The same world-size region (a deformation radius of 0.8 on a jittered lattice sheet of side 2 wrapped
 onto a sphere of radius 1.5, a cap of about 60 degrees) at growing mesh densities, one static conformal
@@ -12,15 +12,13 @@ projection stage (orienting, checking and placing the map) still reads every ver
 
 from __future__ import annotations
 
-import sys
-
 import numpy as np
 
 import proxygrid as pg
 from proxygrid.flatten import coarse
 from proxygrid.select import prepared
 
-from ._common import StudyResult, best_of, print_table
+from ._common import StudyResult, best_of, print_table, save_figure, write_csv
 
 
 def cap_mesh(n: int, radius: float = 1.5, seed: int = 0) -> pg.Mesh:
@@ -75,8 +73,27 @@ def run(quick: bool = False, out=None) -> StudyResult:
                 formats={"lattice_ms": ".1f", "full_ms": ".1f", "lattice_projection_ms": ".1f",
                          "full_projection_ms": ".1f", "gap_of_peak": ".2e"})
     res.key.update(lattice=table)
+    if out is not None:
+        res.files.append(write_csv(out / "lattice.csv", table))
+        res.add_plot(lambda plt: _plot(plt, table, out / "lattice.png"))
     return res
 
 
+def _plot(plt, table, path):
+    fig, ax = plt.subplots(figsize=(5.5, 3.8))
+    x = [r["region_vertices"] for r in table]
+    for label, style in (("lattice", "o-"), ("full", "s--")):
+        ax.plot(x, [r[f"{label}_ms"] for r in table], style, label=f"whole call, {label} map")
+        ax.plot(x, [r[f"{label}_projection_ms"] for r in table], style[0] + ":", label=f"projection, {label} map")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("region vertices (the same cap, denser meshes)")
+    ax.set_ylabel("ms (best of 3)")
+    ax.legend(fontsize=7)
+    return save_figure(fig, path)
+
+
 if __name__ == "__main__":
-    run(quick="--quick" in sys.argv)
+    from .__main__ import main_one
+
+    raise SystemExit(main_one(run))
