@@ -161,7 +161,7 @@ ND_LEAF = 32
 COARSE_LATTICE = 2.0
 """The conformal map at the grid's scale (`proxygrid.flatten.coarse`): its lattice's spacing, in proxy
 grid spacings."""
-COARSE_EDGES = 4.0
+COARSE_EDGES = 3.0
 """... used where the lattice's spacing is at least this many median edge lengths of the patch (the
 mesh at least this much finer than the lattice); on coarser meshes every vertex is solved for."""
 COARSE_ENERGY = 1e-3
