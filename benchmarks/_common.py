@@ -136,6 +136,19 @@ def pyplot():
     return plt
 
 
+def plot_ms(plt, x, series, xlabel: str, path: Path) -> Path:
+    """A log-log plot of times against region vertices: ``series`` (label, style, values)."""
+    fig, ax = plt.subplots(figsize=(5.5, 3.8))
+    for label, style, values in series:
+        ax.plot(x, values, style, label=label)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("ms (best of 3)")
+    ax.legend(fontsize=7)
+    return save_figure(fig, path)
+
+
 def save_figure(fig, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()

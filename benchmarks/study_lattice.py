@@ -18,7 +18,7 @@ import proxygrid as pg
 from proxygrid.flatten import coarse
 from proxygrid.select import prepared
 
-from ._common import StudyResult, best_of, print_table, save_figure, write_csv
+from ._common import StudyResult, best_of, plot_ms, print_table, write_csv
 
 
 def cap_mesh(n: int, radius: float = 1.5, seed: int = 0) -> pg.Mesh:
@@ -80,17 +80,12 @@ def run(quick: bool = False, out=None) -> StudyResult:
 
 
 def _plot(plt, table, path):
-    fig, ax = plt.subplots(figsize=(5.5, 3.8))
-    x = [r["region_vertices"] for r in table]
+    series = []
     for label, style in (("lattice", "o-"), ("full", "s--")):
-        ax.plot(x, [r[f"{label}_ms"] for r in table], style, label=f"whole call, {label} map")
-        ax.plot(x, [r[f"{label}_projection_ms"] for r in table], style[0] + ":", label=f"projection, {label} map")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("region vertices (the same cap, denser meshes)")
-    ax.set_ylabel("ms (best of 3)")
-    ax.legend(fontsize=7)
-    return save_figure(fig, path)
+        series.append((f"whole call, {label} map", style, [r[f"{label}_ms"] for r in table]))
+        series.append((f"projection, {label} map", style[0] + ":", [r[f"{label}_projection_ms"] for r in table]))
+    return plot_ms(plt, [r["region_vertices"] for r in table], series,
+                   "region vertices (the same cap, denser meshes)", path)
 
 
 if __name__ == "__main__":

@@ -88,17 +88,35 @@ def igl_bilaplacian(mesh, center, direction, magnitude, force_radius, radius) ->
 
 
 def pg_static(mesh, center, direction, magnitude, force_radius, radius, resolution, projection):
-    """Welded displacements (w, 3) from proxygrid.deform, and the solve-only time of its grid system."""
+    """Welded displacements (w, 3) from proxygrid.deform, its wall time ("total") and the solve-only
+    time of its grid system (timed apart, after the call)."""
     force = pg.Force(center, direction, magnitude, force_radius, radius)
     report = pg.DeformReport()
+    t0 = time.perf_counter()
     verts = pg.deform(mesh, [force], resolution=resolution, projection=projection, report=report)
+    total = time.perf_counter() - t0
     w = np.zeros((len(mesh.welded_vertices), 3))
     w[mesh.weld_index] = verts - mesh.vertices
     g = report.grids[0]
     load = g.load([force.at(1.0)])
     edge = g.edge_for((0, 0, 0, 0)) if hasattr(g, "edge_for") else None  # the true edge, where the grid has one
     solve, _ = best_of(lambda: static_solve(load, g.h, STATIC, normal=g.normal, active=g.active, edge=edge), 3, 1.0)
-    return w, {"solve": solve, "region_vertices": int(len(g.moved)), "active_nodes": int(g.active.sum())}
+    return w, {"total": total, "solve": solve, "region_vertices": int(len(g.moved)),
+               "active_nodes": int(g.active.sum())}
+
+
+def pg_best(call, repeat: int = 3, budget: float = 5.0):
+    """(the least whole-call time of up to ``repeat`` `pg_static` calls, that call's result): the
+    solve-only timing each call does after the deform is not counted."""
+    best, out, spent = np.inf, None, 0.0
+    for _ in range(repeat):
+        w, info = call()
+        spent += info["total"]
+        if info["total"] < best:
+            best, out = info["total"], (w, info)
+        if spent > budget:
+            break
+    return best, out
 
 
 def flat_sheets(quick: bool) -> list[dict]:
@@ -125,9 +143,8 @@ def flat_sheets(quick: bool) -> list[dict]:
                      "resolution": None, "error": err(w_igl), "peak_error": abs(w_igl[:, 2].max() / w0 - 1),
                      "total_ms": 1e3 * t_igl, "solve_ms": 1e3 * info["solve"]})
         for res in resolutions:
-            t_pg, (w_pg, pinfo) = best_of(
-                lambda res=res, mesh=mesh: pg_static(mesh, center, [0, 0, 1], q, 2 * a, a, res, DEFAULT_PROJECTION),
-                3, 5.0)
+            t_pg, (w_pg, pinfo) = pg_best(
+                lambda res=res, mesh=mesh: pg_static(mesh, center, [0, 0, 1], q, 2 * a, a, res, DEFAULT_PROJECTION))
             rows.append({"method": "proxygrid", "sheet_vertices": len(V), "region_vertices": pinfo["region_vertices"],
                          "resolution": res, "error": err(w_pg), "peak_error": abs(w_pg[:, 2].max() / w0 - 1),
                          "total_ms": 1e3 * t_pg, "solve_ms": 1e3 * pinfo["solve"]})
@@ -145,9 +162,9 @@ def bunny_agreement(quick: bool) -> list[dict]:
                 lambda mesh=mesh, c=center, d=direction, r=radius: igl_bilaplacian(mesh, c, d, 1.0, r / 3, r), 3, 10.0)
             peak = float(np.linalg.norm(w_igl, axis=1).max())
             for res in ((33, 65) if quick else (33, 65, 129)):
-                t_pg, (w_pg, pinfo) = best_of(
+                t_pg, (w_pg, pinfo) = pg_best(
                     lambda mesh=mesh, res=res, c=center, d=direction, r=radius: pg_static(
-                        mesh, c, d, 1.0, r / 3, r, res, "conformal"), 3, 5.0)
+                        mesh, c, d, 1.0, r / 3, r, res, "conformal"))
                 rows.append({"mesh": f"bunny sub{lv}", "site": site, "vertices": len(mesh.welded_vertices),
                              "region_vertices": info["region_vertices"], "resolution": res,
                              "difference": float(np.linalg.norm(w_pg - w_igl, axis=1).max() / peak),

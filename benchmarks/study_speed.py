@@ -29,7 +29,7 @@ import numpy as np
 import proxygrid as pg
 from proxygrid.select import prepared
 
-from ._common import StudyResult, best_of, bunny, bunny_force_site, have_bunny, print_table, save_figure, write_csv
+from ._common import StudyResult, best_of, bunny, bunny_force_site, have_bunny, plot_ms, print_table, write_csv
 
 STAGES = ("region", "projection", "grid", "factorization", "solve", "transfer")
 
@@ -134,17 +134,11 @@ def run(quick: bool = False, out=None) -> StudyResult:
 
 
 def _plot(plt, dens, path):
-    fig, ax = plt.subplots(figsize=(5.5, 3.8))
-    x = [r["region_vertices"] for r in dens]
-    ax.plot(x, [r["total_ms"] for r in dens], "o-", label="whole call")
-    for stage in ("projection", "grid", "solve"):
-        ax.plot(x, [r.get(f"{stage}_ms", np.nan) for r in dens], ".--", label=stage)
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("region vertices (the same region, 0 to 2 subdivisions)")
-    ax.set_ylabel("ms (best of 3)")
-    ax.legend(fontsize=7)
-    return save_figure(fig, path)
+    series = [("whole call", "o-", [r["total_ms"] for r in dens])]
+    series += [(stage, ".--", [r.get(f"{stage}_ms", np.nan) for r in dens])
+               for stage in ("projection", "grid", "solve")]
+    return plot_ms(plt, [r["region_vertices"] for r in dens], series,
+                   "region vertices (the same region, 0 to 2 subdivisions)", path)
 
 
 if __name__ == "__main__":
