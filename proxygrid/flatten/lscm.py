@@ -146,17 +146,18 @@ def _full_solve(a: sp.csc_matrix, patch: PatchGeometry, pins: tuple[int, int]) -
 
 def _solve(lhs: sp.csc_matrix, rhs: np.ndarray, points: np.ndarray) -> np.ndarray:
     """The normal equations solved by SuperLU: on a large patch in a nested-dissection order of
-    the unknowns' points (`proxygrid.flatten.ordering`: less fill), else in COLAMD's. RuntimeError
-    if singular."""
+    the unknowns' points (`proxygrid.flatten.ordering`: less fill), else in SuperLU's minimum
+    degree order of A + A^T. RuntimeError if singular."""
     options = {"diag_pivot_thresh": 0.0, "options": {"SymmetricMode": True}}
     if lhs.shape[0] >= ND_MIN:
         perm = nested_dissection(points, lhs)
         z = np.empty(lhs.shape[0], dtype=np.complex128)
         z[perm] = splu(lhs[perm][:, perm].tocsc(), permc_spec="NATURAL", **options).solve(rhs[perm])
         return z
-    # COLAMD: on curved regions of a finely subdivided mesh, SuperLU's MMD ordering of A + A^T
-    # took 1.3 s where COLAMD took 0.15 s (16,873 unknowns, the twice-subdivided bunny)
-    return splu(lhs, permc_spec="COLAMD", **options).solve(rhs)
+    # below ND_MIN unknowns the minimum degree order of A + A^T factorizes 25 to 35 % faster than
+    # COLAMD's (156 to 4,409 unknowns: sheets, the bunny, spot); on larger curved regions it is the
+    # one that degrades (1.3 s against COLAMD's 0.15 s at 16,873 unknowns), which nested dissection takes
+    return splu(lhs, permc_spec="MMD_AT_PLUS_A", **options).solve(rhs)
 
 
 def _compact_pins(pin, vertices: np.ndarray, patch: PatchGeometry) -> tuple[int, int]:
