@@ -1,19 +1,21 @@
 """The conformal map at the grid's scale (issue 16): the LSCM over maps bilinear on a lattice.
 
-The plate is solved on a proxy grid of spacing h, so the map only has to be right at that scale; on a
-mesh much finer than the grid, solving the LSCM for every vertex spends most of the deform's time on
-detail the grid never sees. Here the patch gets a provisional map first, the chord-azimuthal map
-about its middle (each point at its 3D distance from the middle vertex, in the direction of its
-tangent offset: on a sphere, Lambert's equal-area map, one-to-one up to the antipode; on a plane,
-the identity), a square lattice of spacing about h is laid over it, and the map sought is the
-bilinear interpolant of unknowns at the lattice's nodes. Its conformal energy is still the fine
-mesh's own, summed over every face (a Galerkin restriction, P^T N P with P the bilinear weights), so
-the fine triangles' shapes and the border enter exactly; only the freedom is the lattice's. The
-system has one unknown per lattice node near the patch, whatever the mesh's density; building it is
-one pass over the faces.
+The plate is solved on a proxy grid of spacing h, so on a smooth surface the map only has to be right
+at that scale; on a mesh much finer than the grid, solving the LSCM for every vertex spends most of
+the deform's time on detail the grid never sees. Here the patch gets a provisional one-to-one map
+first (`provisional_map`: each point at its 3D distance from the vertex nearest the force, in the
+direction of its offset across the normal there, on the tangent plane or, failing that, on the sphere
+fitted to the patch: on a sphere Lambert's equal-area map, on a plane the identity), a square lattice
+of spacing COARSE_LATTICE h is laid over it, and the map sought is the bilinear interpolant of
+unknowns at the lattice's nodes. Its conformal energy is still the fine mesh's own, summed over every
+face (a Galerkin restriction, P^T N P with P the bilinear weights), so the fine triangles' shapes and
+the border enter exactly; only the freedom is the lattice's. The system has one unknown per lattice
+node near the patch, whatever the mesh's density, and is a band two lattice rows wide.
 
-The two pins of the LSCM become two lattice nodes: any two distinct nodes fix the similarity the
-energy leaves free, and the map is placed and scaled afterwards anyway.
+It is tried only where it can work (`worth_it`: a disk, much finer than the lattice, no cone point)
+and kept only where it is nearly conformal and flips nothing (`good_enough`); the caller solves the
+full LSCM otherwise (`proxygrid.flatten.lscm.lscm_uv`). The two pins of the LSCM hold the same two
+vertices at the same places.
 """
 
 from __future__ import annotations
@@ -114,9 +116,7 @@ def _on_sphere(patch: PatchGeometry, pole: int) -> np.ndarray | None:
     weighted by area), mapped by Lambert's equal-area map about the pole's: one-to-one on a patch
     that each ray from that center crosses once (a head, a limb seen from inside it)."""
     pts, fc = patch.points, patch.faces
-    w = np.zeros(len(pts))
-    for c in range(3):
-        np.add.at(w, fc[:, c], patch.area)
+    w = sum(np.bincount(fc[:, c], weights=patch.area, minlength=len(pts)) for c in range(3))
     sw = np.sqrt(w)
     lhs = np.column_stack([2 * pts, np.ones(len(pts))]) * sw[:, None]
     sol = np.linalg.lstsq(lhs, np.einsum("ij,ij->i", pts, pts) * sw, rcond=None)[0]
