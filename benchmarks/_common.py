@@ -44,14 +44,16 @@ class StudyResult:
 
 
 # ------------------------------------------------------------------ timing
-def best_of(fn: Callable[[], Any], repeat: int = 3, budget: float = 2.0) -> tuple[float, Any]:
+def best_of(fn: Callable[[], Any], repeat: int = 3, budget: float = 2.0,
+            seconds: Callable[[Any], float] | None = None) -> tuple[float, Any]:
     """(least wall time of up to ``repeat`` calls, the result of that fastest call, so timings it
-    carries inside match); stops early past ``budget`` s."""
+    carries inside match); stops early past ``budget`` s. With ``seconds``, a call's time is the one
+    it reports in its result (for a call that also times something else after the part measured)."""
     best, out, spent = math.inf, None, 0.0
     for _ in range(max(1, repeat)):
         t0 = time.perf_counter()
         result = fn()
-        dt = time.perf_counter() - t0
+        dt = time.perf_counter() - t0 if seconds is None else seconds(result)
         if dt < best:
             best, out = dt, result
         spent += dt

@@ -105,18 +105,9 @@ def pg_static(mesh, center, direction, magnitude, force_radius, radius, resoluti
                "active_nodes": int(g.active.sum())}
 
 
-def pg_best(call, repeat: int = 3, budget: float = 5.0):
-    """(the least whole-call time of up to ``repeat`` `pg_static` calls, that call's result): the
-    solve-only timing each call does after the deform is not counted."""
-    best, out, spent = np.inf, None, 0.0
-    for _ in range(repeat):
-        w, info = call()
-        spent += info["total"]
-        if info["total"] < best:
-            best, out = info["total"], (w, info)
-        if spent > budget:
-            break
-    return best, out
+def _deform_seconds(result) -> float:
+    """`pg_static`'s own timing of its deform (not of the solve-only timing after it)."""
+    return result[1]["total"]
 
 
 def flat_sheets(quick: bool) -> list[dict]:
@@ -143,8 +134,9 @@ def flat_sheets(quick: bool) -> list[dict]:
                      "resolution": None, "error": err(w_igl), "peak_error": abs(w_igl[:, 2].max() / w0 - 1),
                      "total_ms": 1e3 * t_igl, "solve_ms": 1e3 * info["solve"]})
         for res in resolutions:
-            t_pg, (w_pg, pinfo) = pg_best(
-                lambda res=res, mesh=mesh: pg_static(mesh, center, [0, 0, 1], q, 2 * a, a, res, DEFAULT_PROJECTION))
+            t_pg, (w_pg, pinfo) = best_of(
+                lambda res=res, mesh=mesh: pg_static(mesh, center, [0, 0, 1], q, 2 * a, a, res, DEFAULT_PROJECTION),
+                3, 5.0, seconds=_deform_seconds)
             rows.append({"method": "proxygrid", "sheet_vertices": len(V), "region_vertices": pinfo["region_vertices"],
                          "resolution": res, "error": err(w_pg), "peak_error": abs(w_pg[:, 2].max() / w0 - 1),
                          "total_ms": 1e3 * t_pg, "solve_ms": 1e3 * pinfo["solve"]})
@@ -162,9 +154,9 @@ def bunny_agreement(quick: bool) -> list[dict]:
                 lambda mesh=mesh, c=center, d=direction, r=radius: igl_bilaplacian(mesh, c, d, 1.0, r / 3, r), 3, 10.0)
             peak = float(np.linalg.norm(w_igl, axis=1).max())
             for res in ((33, 65) if quick else (33, 65, 129)):
-                t_pg, (w_pg, pinfo) = pg_best(
+                t_pg, (w_pg, pinfo) = best_of(
                     lambda mesh=mesh, res=res, c=center, d=direction, r=radius: pg_static(
-                        mesh, c, d, 1.0, r / 3, r, res, "conformal"))
+                        mesh, c, d, 1.0, r / 3, r, res, "conformal"), 3, 5.0, seconds=_deform_seconds)
                 rows.append({"mesh": f"bunny sub{lv}", "site": site, "vertices": len(mesh.welded_vertices),
                              "region_vertices": info["region_vertices"], "resolution": res,
                              "difference": float(np.linalg.norm(w_pg - w_igl, axis=1).max() / peak),

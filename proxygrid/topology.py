@@ -21,6 +21,7 @@ __all__ = [
     "border_halfedges",
     "border_loops",
     "compact",
+    "cross_rows",
     "cycle_order",
     "distinct",
     "edge_keys",
@@ -51,14 +52,10 @@ def compact(values: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     distinct values and, in ``values``' shape, each value's index among them (a compact
     renumbering, e.g. of a patch's faces onto its own vertices)."""
     values = np.asarray(values, dtype=np.int64)
-    flat = values.ravel()
-    slot = np.empty(n, dtype=np.int64)
-    pos = np.arange(flat.size, dtype=np.int64)
-    slot[flat] = pos
-    out = flat[slot[flat] == pos]
-    out.sort()
+    out = distinct(values, n)
+    slot = np.empty(n, dtype=np.int64)  # read only where ``out`` writes it
     slot[out] = np.arange(out.size, dtype=np.int64)
-    return out, slot[flat].reshape(values.shape)
+    return out, slot.take(values)
 
 
 def edge_keys(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
@@ -280,9 +277,13 @@ def face_normals(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(m, 3) (p1 - p0) x (p2 - p0) per face: twice its area times its unit normal, in its winding."""
     points, faces = np.asarray(points), np.asarray(faces)
     p0, p1, p2 = (points.take(faces[:, k], axis=0) for k in range(3))
-    a, b = p1 - p0, p2 - p0
-    out = np.empty((len(faces), 3), dtype=a.dtype)
-    # np.cross's products, written out: the same bits, without its reshaping
+    return cross_rows(p1 - p0, p2 - p0)
+
+
+def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross products of (s, 3) arrays: np.cross's products written out (the same bits,
+    without its reshaping)."""
+    out = np.empty_like(a)
     out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
     out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
     out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]

@@ -185,3 +185,28 @@ def test_a_cone_point_sends_the_patch_to_the_full_lscm(monkeypatch):
     assert coarse._largest_cone(patch, coarse.border_edges(f, len(v))) > COARSE_CONE
     assert spy.made == 0 and spy.sizes == []
     np.testing.assert_array_equal(full, same)
+
+
+def test_a_patch_with_a_hole_is_solved_at_every_vertex(monkeypatch):
+    # a hole's border moves on its own in the full map, which no lattice map follows
+    spy = Spy(monkeypatch)
+    v, f = jittered_sheet(161)
+    centroids = v[f].mean(axis=1)
+    f = f[np.linalg.norm(centroids[:, :2] - [0.2, -0.1], axis=1) > 0.15]
+    patch = patch_geometry(v, f)
+    assert not coarse.worth_it(patch, 0.04)
+    patch, full, same = full_and_coarse(v, f, detail=0.04)
+    assert spy.made == 0 and spy.sizes == []
+    np.testing.assert_array_equal(full, same)
+
+
+def test_a_lattice_map_far_from_conformal_gives_way_to_the_full_lscm(monkeypatch):
+    spy = Spy(monkeypatch)
+    v, f = jittered_sheet(161, seed=4)
+    v = on_sphere(v, 1.2)
+    patch, full, _ = full_and_coarse(v, f, 2.0 / 62)
+    assert spy.made == 1  # made and kept at the default threshold
+    monkeypatch.setattr(coarse, "COARSE_ENERGY", 1e-12)  # now no lattice map is conformal enough
+    same = lscm_mod.lscm_uv(patch, lscm_mod.default_pins(patch), 2.0 / 62, np.zeros(3))
+    assert spy.made == 2
+    np.testing.assert_array_equal(full, same)

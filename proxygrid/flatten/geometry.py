@@ -14,7 +14,7 @@ import numpy as np
 from .._errors import ProxygridError
 from .._tolerances import DEGENERATE_TOL, FLIP_TOL, NORMAL_TOL, PAIR_MARGIN
 from .._validate import as_triangles, as_vertices
-from ..topology import border_edges
+from ..topology import border_edges, cross_rows
 
 
 class PatchGeometry(NamedTuple):
@@ -78,15 +78,6 @@ def prepare(vertices, faces) -> tuple[np.ndarray, PatchGeometry]:
     v = as_vertices(vertices)
     f = as_triangles(faces, len(v))
     return v, patch_geometry(v, f)
-
-
-def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross products of (s, 3) arrays."""
-    out = np.empty_like(a)
-    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
-    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
-    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-    return out
 
 
 def scatter(patch: PatchGeometry, n: int, uv_local: np.ndarray) -> np.ndarray:
