@@ -152,6 +152,8 @@ def triangulate(corners: NDArray[np.int64], sizes: NDArray[np.int64], *, by_kind
     Polygons with fewer than 3 corners make none.
     """
     sizes = np.asarray(sizes, dtype=np.int64)
+    if len(sizes) and len(corners) == 3 * len(sizes) and bool((sizes == 3).all()):
+        return np.array(corners, dtype=np.int64).reshape(-1, 3)  # triangles only: they are the corners
     count = np.maximum(sizes - 2, 0)
     polygon = np.repeat(np.arange(len(sizes)), count)
     j = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)

@@ -141,15 +141,16 @@ def frame_range(first: int, last: int, name: str = "frames") -> tuple[int, int]:
 
 
 def mesh_array(label: str, what: str, values: Any, k: int, n: int | None = None,
-               item: str | None = None) -> np.ndarray:
+               item: str | None = None, copy: bool = True) -> np.ndarray:
     """`values` as a C-contiguous (n, k) float64 copy, all finite; a MeshError naming `label` if not.
 
     With `n` None any number of rows but at least one; `item` names a row in the message
-    ("vertex 3 is not finite"), else "<what> row 3".
+    ("vertex 3 is not finite"), else "<what> row 3". ``copy=False``: `values` is the caller's to
+    give away (a reader's fresh array) and is used as it is where it already fits.
     """
     rows = "n" if n is None else str(n)
     try:
-        arr = np.array(values, dtype=np.float64, order="C", copy=True)
+        arr = np.array(values, dtype=np.float64, order="C", copy=True if copy or _borrowed(values) else None)
     except (TypeError, ValueError):
         raise MeshError(
             f"{label}: {what} must be a ({rows}, {k}) array of numbers, got {type(values).__name__}"
@@ -168,7 +169,12 @@ def mesh_array(label: str, what: str, values: Any, k: int, n: int | None = None,
     return arr
 
 
-def mesh_faces(label: str, values: Any, n: int, owner: str = "the mesh") -> np.ndarray:
+def _borrowed(values: Any) -> bool:
+    """Not an array that owns its memory (a view keeps its base, a file's bytes, alive)."""
+    return not isinstance(values, np.ndarray) or values.base is not None
+
+
+def mesh_faces(label: str, values: Any, n: int, owner: str = "the mesh", copy: bool = True) -> np.ndarray:
     """`values` as (m, 3) int64 triangles into `n` vertices, m >= 1; (m, k) polygons are fanned
     (0, i, i + 1). A MeshError naming `label` and the first face out of range if not."""
     try:
@@ -184,7 +190,7 @@ def mesh_faces(label: str, values: Any, n: int, owner: str = "the mesh") -> np.n
         raise MeshError(f"{label}: the mesh has no faces")
     if arr.ndim != 2 or arr.shape[1] < 3:
         raise MeshError(f"{label}: faces must have shape (m, 3), got {arr.shape}")
-    arr = arr.astype(np.int64)
+    arr = arr.astype(np.int64, copy=copy or _borrowed(values))
     bad = (arr < 0) | (arr >= n)
     if bad.any():
         face, corner = np.argwhere(bad)[0]

@@ -27,8 +27,8 @@ def _moved_copy(m: Any, result: Any) -> np.ndarray:
     if not result.grids:
         return out
     moved = result.moved(len(m.welded_vertices))
-    rows = np.flatnonzero(moved if len(moved) == len(out) else moved[m.weld_index])
-    out[rows] += result.displacement[m.weld_index[rows]]
+    rows = np.flatnonzero(moved if m.welds_to_itself else moved[m.weld_index])
+    out[rows] += result.displacement[m.welded_rows(rows)]
     return out
 
 

@@ -21,7 +21,7 @@ Nothing here loops in Python over vertices, faces or corners.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -66,6 +66,24 @@ class FileLayout:
         return (f"FileLayout({len(self.positions)} positions, {len(self.vertex_of)} loaded vertices, "
                 f"{len(self.sizes)} faces, {len(self.corner_vertex)} corners)")
 
+    def sharing(self, vertices: NDArray[np.float64], faces: NDArray[np.int64]) -> FileLayout:
+        """The same layout with the arrays that equal the mesh's own (its loaded ``vertices`` and
+        triangles ``faces``) made views of those: a file of triangles in the loaded order (a PLY
+        without per-corner UVs, an OBJ without ``vt``/``vn`` splits) then costs nothing beside the
+        mesh; all-triangle ``sizes`` become a broadcast 3. Bit for bit the same values."""
+        changes: dict[str, np.ndarray] = {}
+        if _same_bits(self.positions, vertices):
+            changes["positions"] = vertices
+        if len(self.sizes) == len(faces) and bool((self.sizes == 3).all()):
+            changes["sizes"] = np.broadcast_to(np.int64(3), self.sizes.shape)
+            corners = faces.reshape(-1)
+            if _same_bits(self.corner_vertex, corners):
+                for key in ("corner_vertex", "corner_uv", "corner_normal"):
+                    value = getattr(self, key)
+                    if value is self.corner_vertex or (value is not None and _same_bits(value, corners)):
+                        changes[key] = corners
+        return replace(self, **changes) if changes else self
+
     @property
     def corner_position(self) -> NDArray[np.int64]:
         """(c,) the position index of each corner, as the file wrote it."""
@@ -109,6 +127,14 @@ class FileLayout:
                                   for k in range(3)])
         length = np.linalg.norm(summed, axis=1, keepdims=True)
         return np.divide(summed, length, out=np.zeros_like(summed), where=length > 0)
+
+
+def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
+    if a is b:
+        return True
+    if a.shape != b.shape or a.dtype != b.dtype:
+        return False
+    return np.array_equal(np.ascontiguousarray(a).view(np.uint8), np.ascontiguousarray(b).view(np.uint8))
 
 
 def layout_of(mesh: Mesh) -> FileLayout:

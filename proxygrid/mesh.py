@@ -34,16 +34,15 @@ from typing import IO, TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.sparse import coo_matrix, csr_matrix
-from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from . import _atomic, obj, ply
 from ._errors import MeshError
-from ._tolerances import NORMAL_MATCH_TOLERANCE, WELD_TOLERANCE
+from ._tolerances import NORMAL_MATCH_TOLERANCE
 from ._validate import mesh_array, mesh_faces
 from .layout import FileLayout, layout_of
 from .topology import face_normals
+from .weld import KDTREE_LEAF, kept_faces, weld
 
 if TYPE_CHECKING:
     import trimesh
@@ -99,28 +98,31 @@ class Mesh:
     uv: NDArray[np.float64] | None = None
     normals: NDArray[np.float64] | None = None
     layout: FileLayout | None = None
-    weld_index: NDArray[np.int64] = field(init=False)
+    _owned: bool = field(default=False, repr=False)  # the readers' fresh arrays: used, not copied
     welded_vertices: NDArray[np.float64] = field(init=False)
     welded_faces: NDArray[np.int64] = field(init=False)
-    welded_face_index: NDArray[np.int64] = field(init=False)
 
     def __post_init__(self) -> None:
         source = None if self.source is None else Path(self.source)
         label = str(source) if source is not None else str(self.name)
-        vertices = mesh_array(label, "vertices", self.vertices, 3, item="vertex")
+        copy = not self._owned
+        vertices = mesh_array(label, "vertices", self.vertices, 3, item="vertex", copy=copy)
         n = len(vertices)
-        faces = mesh_faces(label, self.faces, n)
-        uv = None if self.uv is None else mesh_array(label, "uv", self.uv, 2, n)
+        faces = mesh_faces(label, self.faces, n, copy=copy)
+        uv = None if self.uv is None else mesh_array(label, "uv", self.uv, 2, n, copy=copy)
         normals = (
-            None if self.normals is None else mesh_array(label, "normals", self.normals, 3, n)
+            None if self.normals is None else mesh_array(label, "normals", self.normals, 3, n, copy=copy)
         )
-        if self.layout is not None and len(self.layout.vertex_of) != n:
-            raise MeshError(f"{label}: layout has {len(self.layout.vertex_of)} loaded vertices, the mesh {n}")
-        weld_index, first, tree = _weld(vertices)
+        layout = self.layout
+        if layout is not None and len(layout.vertex_of) != n:
+            raise MeshError(f"{label}: layout has {len(layout.vertex_of)} loaded vertices, the mesh {n}")
+        if layout is not None:
+            layout = layout.sharing(vertices, faces)
+        weld_index, first, tree = weld(vertices)
         # a mesh without duplicates welds to itself: its welded arrays are its own (read-only) ones
-        identity = len(first) == n
+        identity = first is None
         welded_faces_all = faces if identity else weld_index[faces]
-        keep = _kept_faces(welded_faces_all)
+        keep = kept_faces(welded_faces_all)
         all_kept = bool(keep.all())
         if identity:
             self.__dict__["kdtree"] = tree  # the weld's tree is the welded vertices' tree
@@ -131,11 +133,13 @@ class Mesh:
             "faces": faces,
             "uv": uv,
             "normals": normals,
-            "layout": self.layout,
-            "weld_index": weld_index,
+            "layout": layout,
             "welded_vertices": vertices if identity else vertices[first],
             "welded_faces": welded_faces_all if all_kept else welded_faces_all[keep],
-            "welded_face_index": np.flatnonzero(keep).astype(np.int64),
+            # the identity maps (a mesh that welds to itself, every face kept) are made only if asked
+            # for: at 2.2M vertices they would be 53 MB the pipeline never reads
+            "_weld_of": None if identity else weld_index,
+            "_kept_of": None if all_kept else np.flatnonzero(keep).astype(np.int64),
         }
         for key, value in values.items():
             if isinstance(value, np.ndarray):
@@ -154,7 +158,28 @@ class Mesh:
     @cached_property
     def kdtree(self) -> cKDTree:
         """cKDTree over `welded_vertices`, built on first use and kept."""
-        return cKDTree(self.welded_vertices)
+        return cKDTree(self.welded_vertices, leafsize=KDTREE_LEAF)
+
+    @property
+    def welds_to_itself(self) -> bool:
+        """True when no two loaded vertices share a position: the welded vertices are the loaded
+        ones, in the same order (`weld_index` is the identity)."""
+        return self._weld_of is None
+
+    @cached_property
+    def weld_index(self) -> NDArray[np.int64]:
+        """(n,) int64, read-only: the welded vertex of each loaded vertex."""
+        return _read_only(np.arange(len(self.vertices), dtype=np.int64) if self._weld_of is None else self._weld_of)
+
+    @cached_property
+    def welded_face_index(self) -> NDArray[np.int64]:
+        """(k,) int64, read-only: the loaded face each of `welded_faces` is."""
+        return _read_only(np.arange(len(self.faces), dtype=np.int64) if self._kept_of is None else self._kept_of)
+
+    def welded_rows(self, rows: NDArray[np.int64]) -> NDArray[np.int64]:
+        """The welded vertices of the loaded vertices ``rows`` (``weld_index[rows]``, without
+        making the identity map of a mesh that welds to itself)."""
+        return rows if self._weld_of is None else self._weld_of[rows]
 
     def unweld(self, values_w: ArrayLike) -> NDArray[Any]:
         """Values on the welded vertices, (w, ...) -> the same values on the loaded vertices, (n, ...).
@@ -171,14 +196,15 @@ class Mesh:
                 f"{self._label}: unweld expects values for the {w} welded vertices (first axis {w}), "
                 f"got shape {values_w.shape}"
             )
-        return values_w[self.weld_index]
+        return values_w.copy() if self._weld_of is None else values_w[self._weld_of]
 
     @cached_property
-    def _smoothing_groups(self) -> tuple[NDArray[np.int64], int]:
+    def _smoothing_groups(self) -> tuple[NDArray[np.int64] | None, int]:
         """The smoothing group of each loaded vertex and their count (`compute_normals`): the same for
-        every shape, so found once (a frame writer asks for normals every frame)."""
+        every shape, so found once (a frame writer asks for normals every frame). None: each loaded
+        vertex is its own group (a mesh that welds to itself, without input normals)."""
         if self.normals is None:
-            return self.weld_index, len(self.welded_vertices)
+            return self._weld_of, len(self.welded_vertices)
         quantized = np.round(self.normals / NORMAL_MATCH_TOLERANCE).astype(np.int64)
         keys = np.column_stack([self.weld_index, quantized])
         _, groups = np.unique(keys, axis=0, return_inverse=True)
@@ -196,11 +222,13 @@ class Mesh:
         """
         verts = self.vertices if vertices is None else self._check_shape(vertices, "vertices")
         groups, n_groups = self._smoothing_groups
-        index = groups[self.faces].reshape(-1)
+        index = (self.faces if groups is None else groups[self.faces]).reshape(-1)
         weights = np.repeat(face_normals(verts, self.faces), 3, axis=0)
         summed = np.column_stack(
             [np.bincount(index, weights=weights[:, k], minlength=n_groups) for k in range(3)]
-        )[groups]
+        )
+        if groups is not None:
+            summed = summed[groups]
         length = np.linalg.norm(summed, axis=1)
         result = np.zeros_like(summed)
         ok = length > 0
@@ -243,6 +271,11 @@ class Mesh:
             raise MeshError(f"{where}: {what} row {int(np.flatnonzero(bad)[0])} is not finite")
         return arr
 
+
+
+def _read_only(arr: NDArray[Any]) -> NDArray[Any]:
+    arr.setflags(write=False)
+    return arr
 
 
 # ----------------------------------------------------------------------------------------------
@@ -315,8 +348,9 @@ def _load_file(path: Path, name: str | None) -> Mesh:
         raise MeshError(f"{label}: the file is empty")
     read = obj.read_obj if suffix == ".obj" else ply.read_ply
     arrays = read(label, data)
+    del data  # the file's bytes go before the mesh is made (the reader's arrays own their memory)
     return Mesh(arrays.vertices, arrays.faces, name=name or path.stem, source=path.resolve(),
-                uv=arrays.uv, normals=arrays.normals, layout=arrays.layout)
+                uv=arrays.uv, normals=arrays.normals, layout=arrays.layout, _owned=True)
 
 
 def _from_trimesh(source: Any, name: str | None) -> Mesh:
@@ -393,62 +427,6 @@ def _from_pyvista(poly: Any, name: str) -> Mesh:
         uv=None if uv is None else np.asarray(uv, dtype=np.float64),
         normals=None if normals is None else np.asarray(normals, dtype=np.float64),
     )
-
-
-def _weld(vertices: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64], cKDTree]:
-    """Weld by position: (weld_index (n,), index of each welded vertex's first copy (w,), the
-    KD-tree over ``vertices``).
-
-    Vertices within WELD_TOLERANCE * bbox diagonal are joined (transitively); welded vertices are
-    numbered in order of their first copy, so a mesh without duplicates welds to itself. Linear
-    after the KD-tree: no sort of the vertices.
-    """
-    n = len(vertices)
-    diagonal = float(np.linalg.norm(np.ptp(vertices, axis=0)))
-    radius = WELD_TOLERANCE * diagonal
-    tree = cKDTree(vertices)
-    pairs = tree.query_pairs(radius, output_type="ndarray")
-    if len(pairs) == 0:
-        identity = np.arange(n, dtype=np.int64)
-        return identity, identity, tree
-    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    count, labels = connected_components(graph, directed=False)
-    first = np.full(count, n, dtype=np.int64)
-    np.minimum.at(first, labels, np.arange(n, dtype=np.int64))  # each group's first copy
-    is_first = np.zeros(n, dtype=bool)
-    is_first[first] = True
-    rank_at = np.cumsum(is_first) - 1  # welded number of the group whose first copy sits there
-    return rank_at[first[labels]].astype(np.int64), np.flatnonzero(is_first).astype(np.int64), tree
-
-
-def _kept_faces(faces: NDArray[np.int64]) -> NDArray[np.bool_]:
-    """Which faces the welded mesh keeps: not degenerate (two corners on one vertex), and the first
-    copy of a face repeated on the same three corners in the same winding (copies would make every
-    edge of it non-manifold and cut the surface apart there; a face and its reverse, a two-sided
-    sliver, are both kept).
-
-    Linear: a repeat also repeats its directed edge from its lowest corner, so only faces whose such
-    edge occurs twice (counted in a sparse matrix, a bucket sort by row) are compared exactly.
-    """
-    keep = (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 2] != faces[:, 0])
-    if not keep.any():
-        return keep
-    kept = np.flatnonzero(keep)
-    low = np.argmin(faces[kept], axis=1)
-    a = faces[kept, low]
-    b = faces[kept, (low + 1) % 3]
-    w = int(faces.max()) + 1
-    counts = csr_matrix((np.ones(len(kept), dtype=np.int32), (a, b)), shape=(w, w))
-    twice = np.flatnonzero(np.asarray(counts[a, b]).ravel() > 1)
-    if twice.size:
-        cand = kept[twice]
-        corners = np.take_along_axis(faces[cand], (low[twice][:, None] + np.arange(3)) % 3, axis=1)
-        _, first_copy = np.unique(corners, axis=0, return_index=True)
-        repeat = np.ones(len(cand), dtype=bool)
-        repeat[first_copy] = False
-        keep[cand[repeat]] = False
-    return keep
-
 
 
 # ----------------------------------------------------------------------------------------------

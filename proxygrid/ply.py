@@ -108,11 +108,10 @@ def read_ply(label: str, data: bytes) -> MeshArrays:
         of range.
     """
     header = _header(label, data)
-    body = data[header.size :]
     if header.format == "ascii":
-        elements = _read_ascii(label, header, body)
-    else:
-        elements = _read_binary(label, header, body)
+        elements = _read_ascii(label, header, data[header.size :])
+    else:  # read in place: a view of the file's bytes, not a copy of them
+        elements = _read_binary(label, header, memoryview(data)[header.size :])
     return _mesh(label, header, elements)
 
 
@@ -386,8 +385,10 @@ def _mesh(label: str, header: _Header, elements: dict[str, dict[str, _Column]]) 
     vertices = mesh_array(label, "vertices", np.column_stack([vertex[c].values for c in "xyz"]), 3,
                           item="vertex")
     corners = index.values.astype(np.int64)
-    faces = mesh_faces(label, np.concatenate([triangulate(corners, sizes, by_kind=True), strips]), n,
-                       owner="the file")
+    triangles = triangulate(corners, sizes, by_kind=True)
+    faces = mesh_faces(label, np.concatenate([triangles, strips]) if len(strips) else triangles, n,
+                       owner="the file", copy=False)
+    del triangles
     normals = _scalars(vertex, ("nx", "ny", "nz"))
     texcoord = face.get("texcoord")
     if texcoord is not None and len(strips):
@@ -395,7 +396,7 @@ def _mesh(label: str, header: _Header, elements: dict[str, dict[str, _Column]]) 
     all_sizes = np.concatenate([sizes, np.full(len(strips), 3, dtype=np.int64)]).astype(np.int64)
     if texcoord is None or texcoord.counts is None:
         uv = next((uv for names in _UV_NAMES if (uv := _scalars(vertex, names)) is not None), None)
-        at = np.concatenate([corners, strips.ravel()])
+        at = np.concatenate([corners, strips.ravel()]) if len(strips) else corners
         layout = FileLayout(vertices, np.arange(n, dtype=np.int64), all_sizes, at,
                             corner_uv=None if uv is None else at, uv_values=uv,
                             corner_normal=None if normals is None else at, normal_values=normals,

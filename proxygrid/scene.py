@@ -252,7 +252,7 @@ class Scene:
         emit(stats.warnings, self._warned)
         # the arrays made when first read, from the rows that moved (as a frame's)
         loaded = self._copies(np.flatnonzero(result.moved(len(result.displacement))))
-        rows = result.displacement[self.mesh.weld_index[loaded]]
+        rows = result.displacement[self.mesh.welded_rows(loaded)]
         return Frame(int(frame), stats=stats, arrays=FrameArrays(self._rest, loaded, rows))
 
     def summary(self) -> RunSummary:
@@ -509,7 +509,7 @@ class Scene:
         if self._plastic is not None:
             ids = np.union1d(ids, self._plastic_ids)
         loaded = self._copies(ids)
-        weld = self.mesh.weld_index[loaded]
+        weld = self.mesh.welded_rows(loaded)
         rows = self._disp[weld]
         if self._plastic is not None:
             rows = rows + self._plastic[weld]
@@ -517,6 +517,8 @@ class Scene:
 
     def _copies(self, ids: np.ndarray) -> np.ndarray:
         """The loaded vertices that are copies of the welded vertices ``ids`` (sorted input)."""
+        if self.mesh.welds_to_itself:
+            return ids
         if self._weld_order is None:
             weld = self.mesh.weld_index
             self._weld_order = np.argsort(weld, kind="stable")

@@ -21,6 +21,7 @@ from scipy.spatial import cKDTree
 from .registry import FORCE_KINDS, REGIONS
 from .shapes import Shape, inside_any, overlap, sample_spheres
 from ._tolerances import FOLD_PARTS_MAX
+from .weld import KDTREE_LEAF
 from .topology import Adjacency, compact, distinct, face_adjacency, face_centroids, face_normals
 
 
@@ -49,11 +50,18 @@ class PreparedMesh:
     def build(cls, vertices: np.ndarray, faces: np.ndarray, tree: cKDTree | None = None) -> PreparedMesh:
         w, m = len(vertices), len(faces)
         # the face-to-vertex incidence is CSR as it stands (three entries a row); its transpose is
-        # made by a bucket pass, no sort
+        # made by a bucket pass, no sort; 32-bit indices where they fit (scipy's own choice, made
+        # here so it needs no 64-bit copy of the faces first)
+        index = np.int32 if 3 * m < np.iinfo(np.int32).max else np.int64
         face_vertex = sp.csr_matrix(
-            (np.ones(3 * m, dtype=np.int8), faces.ravel(), np.arange(0, 3 * m + 1, 3)), shape=(m, w))
+            (np.ones(3 * m, dtype=np.int8), faces.ravel().astype(index), np.arange(0, 3 * m + 1, 3, dtype=index)),
+            shape=(m, w))
         incidence = face_vertex.T.tocsr()
-        return cls(vertices, faces, tree if tree is not None else cKDTree(vertices), incidence)
+        del face_vertex
+        # its values are all 1: one byte broadcast, not one a corner (13 MB at 2.2M vertices);
+        # row selections and products read it like any array
+        incidence.data = np.broadcast_to(np.int8(1), incidence.data.shape)
+        return cls(vertices, faces, tree if tree is not None else cKDTree(vertices, leafsize=KDTREE_LEAF), incidence)
 
 
 class Sphere(NamedTuple):

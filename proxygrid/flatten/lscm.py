@@ -94,16 +94,17 @@ def lscm_uv(patch: PatchGeometry, pins: tuple[int, int], detail: float | None = 
     """
     pts, fc = patch.points, patch.faces
     k, m = len(pts), len(fc)
-    coef = _coefficients(patch)
     # The residual is complex-linear in U = u + i v: one complex unknown per vertex.
-    a = sp.csc_matrix((coef.ravel(), (np.repeat(np.arange(m), 3), fc.ravel())), shape=(m, k))
+    a = sp.csc_matrix((_coefficients(patch).ravel(), (np.repeat(np.arange(m), 3), fc.ravel())), shape=(m, k))
     zz = None
     if coarse.worth_it(patch, detail):
         zz = coarse.coarse_solve(a, patch, pins, detail, center)
         if zz is not None and not coarse.good_enough(a, zz, patch):
             zz = None  # the lattice cannot follow the map: the mesh does something finer than it
     if zz is None:
-        zz = _full_solve(a, patch, pins)
+        system = _normal_equations(a, patch, pins)
+        del a  # not held while the factorization runs (the largest allocation of a deform)
+        zz = _full_solve(system, patch, pins)
     uv = _uv(zz)
     if not np.isfinite(uv).all():
         raise ProxygridError(f"faces: the {_NAME} map is not finite (degenerate patch)")
@@ -117,42 +118,56 @@ def _uv(z: np.ndarray) -> np.ndarray:
     return np.column_stack([z.real, z.imag])
 
 
-def _full_solve(a: sp.csc_matrix, patch: PatchGeometry, pins: tuple[int, int]) -> np.ndarray:
-    """(k,) complex U at every vertex: the LSCM's normal equations for all of them, the two pinned
-    ones numbered last. The normal matrix is Hermitian positive definite."""
+def _normal_equations(a: sp.csc_matrix, patch: PatchGeometry, pins: tuple[int, int]) -> list:
+    """[lhs, rhs] of the LSCM's normal equations for the free vertices (the two pinned ones
+    numbered last, held at 0 and at the distance between them), in a list the solve empties."""
+    k = len(patch.points)
+    free = np.ones(k, dtype=bool)
+    free[list(pins)] = False
+    a = a[:, np.concatenate([np.flatnonzero(free), list(pins)])]
+    a_free, a_pin = a[:, : k - 2], a[:, k - 2 :]
+    a_herm = a_free.conj().T.tocsc()
+    rhs = -(a_herm @ (a_pin @ _pinned(patch, pins)))
+    return [(a_herm @ a_free).tocsc(), rhs]
+
+
+def _pinned(patch: PatchGeometry, pins: tuple[int, int]) -> np.ndarray:
+    d = float(np.linalg.norm(patch.points[pins[1]] - patch.points[pins[0]]))
+    return np.array([0.0, d], dtype=np.complex128)
+
+
+def _full_solve(system: list, patch: PatchGeometry, pins: tuple[int, int]) -> np.ndarray:
+    """(k,) complex U at every vertex from `_normal_equations`' [lhs, rhs] (emptied here, so the
+    matrix is not kept beside its factors). The normal matrix is Hermitian positive definite."""
     pts = patch.points
     k = len(pts)
     free = np.ones(k, dtype=bool)
     free[list(pins)] = False
-    order = np.concatenate([np.flatnonzero(free), list(pins)])
-    a = a[:, order]
-    a_free, a_pin = a[:, : k - 2], a[:, k - 2 :]
-    d = float(np.linalg.norm(pts[pins[1]] - pts[pins[0]]))
-    z_pin = np.array([0.0, d], dtype=np.complex128)
-    a_herm = a_free.conj().T.tocsc()
-    lhs = (a_herm @ a_free).tocsc()
-    rhs = -(a_herm @ (a_pin @ z_pin))
     try:
-        z = _solve(lhs, rhs, pts[free])
+        z = _solve(system, pts[free])
     except RuntimeError as exc:  # exactly singular: disconnected or degenerate patch
         raise ProxygridError(
             f"faces: the {_NAME} system is singular (is the patch one connected piece?)"
         ) from exc
     zz = np.empty(k, dtype=np.complex128)
     zz[free] = z
-    zz[list(pins)] = z_pin
+    zz[list(pins)] = _pinned(patch, pins)
     return zz
 
 
-def _solve(lhs: sp.csc_matrix, rhs: np.ndarray, points: np.ndarray) -> np.ndarray:
+def _solve(system: list, points: np.ndarray) -> np.ndarray:
     """The normal equations solved by SuperLU: on a large patch in a nested-dissection order of
     the unknowns' points (`proxygrid.flatten.ordering`: less fill), else in SuperLU's minimum
     degree order of A + A^T. RuntimeError if singular."""
+    lhs, rhs = system  # [lhs, rhs], emptied: the matrix goes once its ordered copy is made
+    system.clear()
     options = {"diag_pivot_thresh": 0.0, "options": {"SymmetricMode": True}}
     if lhs.shape[0] >= ND_MIN:
         perm = nested_dissection(points, lhs)
-        z = np.empty(lhs.shape[0], dtype=np.complex128)
-        z[perm] = splu(lhs[perm][:, perm].tocsc(), permc_spec="NATURAL", **options).solve(rhs[perm])
+        ordered = lhs[perm][:, perm].tocsc()
+        del lhs  # the caller holds none: only the ordered copy is alive beside the factors
+        z = np.empty(len(perm), dtype=np.complex128)
+        z[perm] = splu(ordered, permc_spec="NATURAL", **options).solve(rhs[perm])
         return z
     # below ND_MIN unknowns the minimum degree order of A + A^T factorizes 25 to 35 % faster than
     # COLAMD's (156 to 4,409 unknowns: sheets, the bunny, spot); on larger curved regions it is the
