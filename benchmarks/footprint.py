@@ -16,7 +16,9 @@ size above the interpreter with proxygrid imported (VmHWM, reset between phases 
 The force is ``_common.bunny_force_site``'s (the top of the head, a region of 5 % of the surface),
 conformal, ``--resolution`` nodes per side. "arrays" is the size of the mesh's own vertex and face
 arrays (float64 and int64; they are part of every peak, and so is the caller's copy with ``arrays``),
-the unit of issue 21's budget: a deform's peak should stay within 4 times that plus what the grid needs.
+the unit of issue 21's budget: a deform's peak should stay within 4 times that plus what the grid needs
+("grid MB": `proxygrid.budget.grid_need` of each grid the deform built, to build it and to solve on it;
+"peak / budget" at most 1).
 """
 
 from __future__ import annotations
@@ -55,6 +57,7 @@ def _child(folder: Path, level: int, resolution: int, source: str) -> dict:
     """One level, measured in this (fresh) process: seconds and peak RSS (MB, above the interpreter
     with proxygrid imported, before anything is read) of each phase."""
     import proxygrid as pg
+    from proxygrid import budget
     from proxygrid.select import prepared
 
     site = json.loads((folder / "site.json").read_text())  # the base bunny's: the same site at every level
@@ -76,10 +79,15 @@ def _child(folder: Path, level: int, resolution: int, source: str) -> dict:
             out["vertices"] = len(mesh.vertices)
             out["arrays MB"] = (mesh.vertices.nbytes + mesh.faces.nbytes) / 1e6
         else:
-            pg.deform(mesh, [force], resolution=resolution)
+            report = pg.DeformReport()
+            pg.deform(mesh, [force], resolution=resolution, report=report)
         out[f"{phase} s"] = time.perf_counter() - t
         out[f"{phase} peak MB"] = (_status("VmHWM") - interpreter) / 1e6
     out["peak / arrays"] = max(out[f"{p} peak MB"] for p in PHASES[1:]) / out["arrays MB"]
+    # issue 21's budget: 4 times the arrays plus what the grids need (to build, and to solve on them)
+    out["grid MB"] = sum(sum(budget.grid_need(g.shape, "sphere")) for g in report.grids) / 1e6
+    out["peak / budget"] = (max(out[f"{p} peak MB"] for p in PHASES[1:])
+                            / (4 * out["arrays MB"] + out["grid MB"]))
     return out
 
 

@@ -157,6 +157,10 @@ ND_MIN = 5000
 (`proxygrid.flatten.ordering`) rather than SuperLU's COLAMD: less fill on a large patch."""
 ND_LEAF = 32
 """Nested dissection stops at parts of this many unknowns."""
+LSCM_PANEL = 6
+"""Columns a panel in SuperLU's factorization of the flattening's system (its default is 20): the
+panel workspace is about 32 bytes an unknown a column, 30 of the 165 MB the factorization of 67,523
+unknowns peaked at, and 6 factorizes as fast (0.09 s at 17,133 unknowns, 0.52 to 0.58 s at 67,523)."""
 
 COARSE_LATTICE = 2.0
 """The conformal map at the grid's scale (`proxygrid.flatten.coarse`): its lattice's spacing, in proxy

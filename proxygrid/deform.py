@@ -28,7 +28,7 @@ def _moved_copy(m: Any, result: Any) -> np.ndarray:
         return out
     moved = result.moved(len(m.welded_vertices))
     rows = np.flatnonzero(moved if m.welds_to_itself else moved[m.weld_index])
-    out[rows] += result.displacement[m.welded_rows(rows)]
+    out[rows] += result.displacement_at(m.welded_rows(rows))
     return out
 
 

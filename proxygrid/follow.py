@@ -53,6 +53,11 @@ class Follow:
         """Set the followers' rows of a welded field (displacement, velocity, plastic flow)."""
         field[self.ids] = self.weights @ field[self.src]
 
+    def within(self, ids: np.ndarray) -> Follow:
+        """The same map on a field over the welded vertices ``ids`` only (sorted, holding every
+        follower and source)."""
+        return Follow(np.searchsorted(ids, self.ids), np.searchsorted(ids, self.src), self.weights)
+
     @classmethod
     def joined(cls, parts: Sequence[Follow]) -> Follow | None:
         """One map for several pieces' followers (None for none)."""

@@ -266,8 +266,10 @@ class StaticResult:
 
     Attributes
     ----------
-    displacement : (w, 3) float
-        Of every welded vertex.
+    blocks : list of (ids, values)
+        The displacement, a block a group of forces: of the welded vertices ``ids`` ((k,) sorted,
+        those of its grids and followers) ``values`` (k, 3); the other vertices do not move. Nothing
+        the size of the mesh (`displacement_at` reads it).
     grids : list of ProxyGrid
     grid_displacement : list of (M, N, 3) float
         Each grid's node displacement (zero for a grid with no load and no slope).
@@ -276,11 +278,20 @@ class StaticResult:
         Welded indices of the vertices of pieces made to follow the grids (`proxygrid.follow`).
     """
 
-    displacement: np.ndarray
+    blocks: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
     grids: list[ProxyGrid] = field(default_factory=list)
     grid_displacement: list[np.ndarray] = field(default_factory=list)
     solves: int = 0
     followers: list[np.ndarray] = field(default_factory=list)
+
+    def displacement_at(self, rows: np.ndarray) -> np.ndarray:
+        """(len(rows), 3) the displacement of the welded vertices ``rows`` (zero where none moved)."""
+        out = np.zeros((len(rows), 3))
+        for ids, values in self.blocks:
+            at = np.minimum(np.searchsorted(ids, rows), max(len(ids) - 1, 0))
+            hit = ids[at] == rows if len(ids) else np.zeros(len(rows), dtype=bool)
+            out[hit] += values[at[hit]]
+        return out
 
     def moved(self, n: int) -> np.ndarray:
         """(n,) bool: the welded vertices the grids or the followers moved."""
@@ -302,7 +313,7 @@ def static_path(
     select, cut, flatten and grid per group (`build_region`), then solve and transfer per grid.
     ``states`` are the user's forces in order (their indices name them in warnings). Seconds by
     stage are added to ``report.timings``; what the user must be told, to ``report.warnings``."""
-    result = StaticResult(np.zeros(prep.vertices.shape))  # calloc: only the pages written become resident
+    result = StaticResult()
     for i, s in enumerate(states):
         note(report.warnings, radii(i, s))
     labels = [i for i, s in enumerate(states) if s.on]
@@ -311,6 +322,8 @@ def static_path(
         group_states = [states[i] for i in group]
         group_labels = [labels[i] for i in group]
         region = build_region(prep, group_states, options, report, report.timings, group_labels)
+        ids = _block_ids(region)
+        values = np.zeros((len(ids), 3))
         for proxy in region.grids:
             report.grids.append(proxy)
             result.grids.append(proxy)
@@ -321,13 +334,23 @@ def static_path(
             t0 = time.perf_counter()
             q = solve_static(proxy, load, coefficients, slopes)
             t1 = _add(report.timings, "solve", t0)
-            writeback.add_displacement(result.displacement, proxy, q)
+            writeback.add_displacement(values, proxy, q, np.searchsorted(ids, proxy.moved))
             _add(report.timings, "transfer", t1)
             result.grid_displacement.append(q)
             result.solves += 1
             radius = max(s.deform_radius for s in group_states)
             note(report.warnings, peak(subject(group_labels), prep.vertices, proxy, q, radius))
         if region.follow is not None:
-            region.follow.apply(result.displacement)
+            region.follow.within(ids).apply(values)
             result.followers.append(region.follow.ids)
+        result.blocks.append((ids, values))
     return result
+
+
+def _block_ids(region: Region) -> np.ndarray:
+    """Sorted welded ids of what a region's displacement touches: its grids' moved vertices, its
+    followers and the solved vertices they follow."""
+    parts = [g.moved for g in region.grids]
+    if region.follow is not None:
+        parts += [region.follow.ids, region.follow.src]
+    return np.unique(np.concatenate(parts)) if parts else np.zeros(0, dtype=np.int64)

@@ -251,8 +251,8 @@ class Scene:
         )
         emit(stats.warnings, self._warned)
         # the arrays made when first read, from the rows that moved (as a frame's)
-        loaded = self._copies(np.flatnonzero(result.moved(len(result.displacement))))
-        rows = result.displacement[self.mesh.welded_rows(loaded)]
+        loaded = self._copies(np.flatnonzero(result.moved(len(self._prep.vertices))))
+        rows = result.displacement_at(self.mesh.welded_rows(loaded))
         return Frame(int(frame), stats=stats, arrays=FrameArrays(self._rest, loaded, rows))
 
     def summary(self) -> RunSummary:

@@ -23,9 +23,10 @@ def vertex_map(proxy: ProxyGrid) -> sp.csr_matrix:
     return proxy.W
 
 
-def add_displacement(field: np.ndarray, proxy: ProxyGrid, q: np.ndarray) -> None:
-    """Add the grid's node values q (M, N, 3) to the welded field (w, 3) at the vertices it moves."""
-    field[proxy.moved] += vertex_map(proxy) @ q.reshape(-1, 3)
+def add_displacement(field: np.ndarray, proxy: ProxyGrid, q: np.ndarray, rows: np.ndarray | None = None) -> None:
+    """Add the grid's node values q (M, N, 3) to the welded field (w, 3) at the vertices it moves,
+    or to a field over some of the welded vertices at ``rows``, where those vertices are."""
+    field[proxy.moved if rows is None else rows] += vertex_map(proxy) @ q.reshape(-1, 3)
 
 
 def onto_nodes(proxy: ProxyGrid, *fields: np.ndarray) -> list[np.ndarray]:

@@ -132,3 +132,14 @@ def test_the_incidence_holds_one_value_for_all_corners():
     np.testing.assert_array_equal(prep.incidence.sum(axis=1).A.ravel(), np.bincount(f.ravel(), minlength=len(v)))
     row = prep.incidence[[0, 13]].indices
     assert set(row.tolist()) == set(np.flatnonzero(np.isin(f, [0, 13]).any(axis=1)).tolist())
+
+
+def test_the_footprint_benchmark_runs_both_ways_and_its_figures_are_sane(tmp_path):
+    from benchmarks import footprint
+
+    rows = footprint.main(["--levels", "0", "--keep", str(tmp_path)])
+    assert [(r["source"], r["level"]) for r in rows] == [("file", 0), ("arrays", 0)]
+    for r in rows:
+        assert r["vertices"] == 34834 and abs(r["arrays MB"] - 2.50284) < 1e-3
+        assert 10 < r["grid MB"] < 20  # one grid of 65 x 65 nodes
+        assert 0.2 < r["peak / budget"] < 2.0 and r["first deform s"] > 0
