@@ -203,18 +203,25 @@ class Orientation(NamedTuple):
     consistent: bool
     n_pieces: int
     n_nonmanifold: int
+    adjacency: Adjacency | None = None  # of ``faces`` as returned, when no face was re-wound
+
+
+def _manifold_pieces(adj: Adjacency, m: int) -> tuple[int, np.ndarray]:
+    """The pieces of the m faces connected through manifold edges: their count and each face's label."""
+    indices = np.where(adj.nbr >= 0, adj.nbr, np.arange(m)[:, None]).ravel()
+    graph = sp.csr_matrix((np.ones(3 * m), indices, np.arange(0, 3 * m + 1, 3)), shape=(m, m))
+    count, labels = csgraph.connected_components(graph, directed=True, connection="weak")
+    return int(count), labels
 
 
 def _flips(adj: Adjacency, m: int) -> tuple[np.ndarray, np.ndarray, int]:
     """Each face's flip relative to the root of its piece (a breadth-first tree of the face
     graph through manifold edges, flips accumulated by pointer jumping), the pieces' labels and
     their number."""
-    has = adj.nbr >= 0
     own = np.arange(m)
-    indices = np.where(has, adj.nbr, own[:, None]).ravel()
+    count, labels = _manifold_pieces(adj, m)
+    indices = np.where(adj.nbr >= 0, adj.nbr, own[:, None]).ravel()
     indptr = np.append(np.arange(0, 3 * m + 1, 3), 0)
-    graph = sp.csr_matrix((np.ones(3 * m), indices, indptr[: m + 1]), shape=(m, m))
-    count, labels = csgraph.connected_components(graph, directed=True, connection="weak")
     roots = np.zeros(1, np.int64) if count == 1 else np.unique(labels, return_index=True)[1]
     root = m  # a virtual root joined to the lowest face of each piece
     indptr[m + 1] = indptr[m] + count
@@ -240,6 +247,10 @@ def orient(faces: np.ndarray) -> Orientation:
     becomes (a, c, b). ``consistent`` is False for a non-orientable piece (a best effort then)."""
     m = len(faces)
     adj = face_adjacency(faces)
+    has = adj.nbr >= 0
+    if not adj.same[has].any():
+        # already wound consistently (the usual case): no breadth-first tree, only the pieces' count
+        return Orientation(faces.copy(), True, _manifold_pieces(adj, m)[0], adj.n_nonmanifold, adj)
     flip, labels, count = _flips(adj, m)
     if count == 1:
         if 2 * np.count_nonzero(flip) > m:
@@ -248,11 +259,10 @@ def orient(faces: np.ndarray) -> Orientation:
         n_flip = np.bincount(labels, weights=flip, minlength=count)
         size = np.bincount(labels, minlength=count)
         flip ^= (2 * n_flip > size)[labels]
-    has = adj.nbr >= 0
     bad = has & (adj.same ^ flip[:, None] ^ flip[np.where(has, adj.nbr, 0)])
     out = faces.copy()
     out[flip] = out[flip][:, [0, 2, 1]]
-    return Orientation(out, not bad.any(), count, adj.n_nonmanifold)
+    return Orientation(out, not bad.any(), count, adj.n_nonmanifold, None if flip.any() else adj)
 
 
 def faces_touching(faces: np.ndarray, marked: np.ndarray) -> np.ndarray:

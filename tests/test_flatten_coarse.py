@@ -178,11 +178,11 @@ def test_a_cone_point_sends_the_patch_to_the_full_lscm(monkeypatch):
     spy = Spy(monkeypatch)
     v, f = jittered_sheet(161)
     patch = patch_geometry(v, f)
-    assert coarse._largest_cone(patch, coarse.border_edges(f, len(v))) < 1e-12  # flat: no defect anywhere
+    assert coarse._largest_cone(patch, patch.border) < 1e-12  # flat: no defect anywhere
     tip = int(np.argmin(np.linalg.norm(v[:, :2] - [0.3, 0.2], axis=1)))
     v[tip, 2] = 0.02  # one vertex lifted 1.6 edge lengths: a cone point
     patch, full, same = full_and_coarse(v, f, detail=0.04)
-    assert coarse._largest_cone(patch, coarse.border_edges(f, len(v))) > COARSE_CONE
+    assert coarse._largest_cone(patch, patch.border) > COARSE_CONE
     assert spy.made == 0 and spy.sizes == []
     np.testing.assert_array_equal(full, same)
 

@@ -100,3 +100,33 @@ def test_signed_areas_by_coordinate_are_the_same_bits():
     q0, q1, q2 = uv[faces[:, 0]], uv[faces[:, 1]], uv[faces[:, 2]]
     d1, d2 = q1 - q0, q2 - q0
     np.testing.assert_array_equal(signed_areas(uv, faces), 0.5 * (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]))
+
+
+def test_orient_fast_path_and_the_border_read_off_the_adjacency():
+    """A consistently wound patch is returned as it is, with its adjacency; the patch's border read
+    off that adjacency is `border_edges`' exactly, holes included; a patch with a face wound the
+    other way is re-wound and carries no adjacency."""
+    from proxygrid.flatten.geometry import patch_geometry
+    from proxygrid.topology import border_edges, orient
+
+    n = 9
+    x, y = np.meshgrid(np.arange(n, dtype=float), np.arange(n, dtype=float))
+    v = np.column_stack([x.ravel(), y.ravel(), np.zeros(n * n)])
+    i = np.arange(n - 1)
+    a = (i[:, None] * n + i[None, :]).ravel()
+    f = np.concatenate([np.column_stack([a, a + 1, a + n + 1]), np.column_stack([a, a + n + 1, a + n])])
+    hole = np.isin(f, [4 * n + 4]).any(axis=1)  # the six faces round the middle vertex: a hole
+    f = f[~hole]
+    o = orient(f)
+    assert o.consistent and o.n_pieces == 1 and o.adjacency is not None
+    np.testing.assert_array_equal(o.faces, f)
+    with_adj = patch_geometry(v, o.faces, o.adjacency)
+    without = patch_geometry(v, o.faces)
+    np.testing.assert_array_equal(with_adj.border, without.border)
+    np.testing.assert_array_equal(without.border, border_edges(without.faces, len(without.points)))
+    assert len(with_adj.border) == 4 * (n - 1) + 6
+    bad = f.copy()
+    bad[7] = bad[7][[0, 2, 1]]
+    o2 = orient(bad)
+    assert o2.consistent and o2.adjacency is None
+    np.testing.assert_array_equal(o2.faces, f)

@@ -23,7 +23,7 @@ from .._errors import FoldError, ProxygridError
 from .._tolerances import AXIS_TOL, DEGENERATE_TOL, FLIP_TOL, NORMAL_TOL
 from .._validate import as_point, as_triangles, as_vertices
 from ..registry import DEFAULT_PROJECTION, PROJECTIONS, ProjectionName, flatten_order
-from ..topology import orient
+from ..topology import Orientation, orient
 from .boundary_first import Spheres, as_spheres
 from .geometry import PatchGeometry, border_crossings, flipped, mean_normal, patch_geometry, scatter, signed_areas
 from .lscm import lscm
@@ -145,8 +145,9 @@ def flipped_faces(uv, faces) -> np.ndarray:
     return flipped(signed_areas(q, f))
 
 
-def _one_oriented_piece(faces: np.ndarray) -> np.ndarray:
-    """The faces consistently wound, checked to be one manifold, orientable piece."""
+def _one_oriented_piece(faces: np.ndarray) -> Orientation:
+    """The faces consistently wound, checked to be one manifold, orientable piece (its
+    `proxygrid.topology.Orientation`)."""
     o = orient(faces)
     if o.n_nonmanifold:
         raise ProxygridError(
@@ -159,7 +160,7 @@ def _one_oriented_piece(faces: np.ndarray) -> np.ndarray:
         )
     if not o.consistent:
         raise ProxygridError("faces: the patch is not orientable (a Möbius-like strip)")
-    return o.faces
+    return o
 
 
 def _first_unfolded(
@@ -182,7 +183,7 @@ def _first_unfolded(
         if n_fold:
             folds[entry.name] = f"flips {n_fold} of {len(patch.faces)} faces"
             continue
-        n_cross = border_crossings(uv, patch.faces)
+        n_cross = border_crossings(uv, patch.faces, patch.border)
         if n_cross == 0:
             return uv, flips, entry.name
         folds[entry.name] = f"overlaps itself ({n_cross} crossings of its border)"
@@ -260,8 +261,9 @@ def flatten(
     if method not in _METHODS:
         raise ProxygridError(f"method: expected one of {_METHODS}, got {method!r}")
     sph = None if spheres is None else as_spheres(spheres)
-    oriented = _one_oriented_piece(f)
-    patch = patch_geometry(v, oriented)
+    o = _one_oriented_piece(f)
+    oriented = o.faces
+    patch = patch_geometry(v, oriented, o.adjacency)
     if detail is not None and not (np.isfinite(detail) and detail > 0):
         raise ProxygridError(f"detail: expected a positive length, got {detail!r}")
     uv, flips, name = _first_unfolded(patch, method, c, sph, None if detail is None else float(detail))

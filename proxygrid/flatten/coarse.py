@@ -25,7 +25,7 @@ import scipy.sparse as sp
 from scipy.linalg import cho_solve_banded, cholesky_banded
 
 from .._tolerances import COARSE_CONE, COARSE_EDGES, COARSE_ENERGY, COARSE_LATTICE
-from ..topology import border_edges, face_centroids
+from ..topology import face_centroids
 from .geometry import PatchGeometry, flipped, signed_areas
 
 
@@ -41,7 +41,7 @@ def worth_it(patch: PatchGeometry, detail: float | None) -> bool:
     if COARSE_LATTICE * detail < COARSE_EDGES * edge:
         return False
     # Euler characteristic V - E + F with E = (3 F + border edges) / 2: 1 for a disk
-    border = border_edges(fc, len(patch.points))
+    border = patch.border
     if 2 * len(patch.points) - len(fc) - len(border) != 2:
         return False
     return _largest_cone(patch, border) <= COARSE_CONE

@@ -14,7 +14,7 @@ import numpy as np
 from .._errors import ProxygridError
 from .._tolerances import DEGENERATE_TOL, FLIP_TOL, NORMAL_TOL, PAIR_MARGIN
 from .._validate import as_triangles, as_vertices
-from ..topology import border_edges, cross_rows
+from ..topology import Adjacency, border_edges, cross_rows
 
 
 class PatchGeometry(NamedTuple):
@@ -36,6 +36,8 @@ class PatchGeometry(NamedTuple):
         Faces of (nearly) zero area (see `DEGENERATE_TOL`).
     reach : (m,) float
         max(|p1 - p0|, |p2 - p0|): the face lies in that ball about p0.
+    border : (e, 2) int
+        The edges one face uses, as `proxygrid.topology.border_edges` gives them.
     """
 
     used: np.ndarray
@@ -45,10 +47,13 @@ class PatchGeometry(NamedTuple):
     area: np.ndarray
     degenerate: np.ndarray
     reach: np.ndarray
+    border: np.ndarray
 
 
-def patch_geometry(vertices: np.ndarray, faces: np.ndarray) -> PatchGeometry:
-    """The `PatchGeometry` of checked vertices (n, 3) and faces (m, 3).
+def patch_geometry(vertices: np.ndarray, faces: np.ndarray, adjacency: Adjacency | None = None) -> PatchGeometry:
+    """The `PatchGeometry` of checked vertices (n, 3) and faces (m, 3); with the faces' manifold
+    ``adjacency`` (`proxygrid.topology.face_adjacency`, no edge of three faces), the border is read
+    off it rather than found by sorting every edge.
 
     Raises
     ------
@@ -70,7 +75,16 @@ def patch_geometry(vertices: np.ndarray, faces: np.ndarray) -> PatchGeometry:
         raise ProxygridError("faces: expected a patch of positive area, got total area 0")
     degenerate = area <= DEGENERATE_TOL * (total / len(area))
     reach = np.sqrt(np.maximum(np.einsum("ij,ij->i", e1, e1), np.einsum("ij,ij->i", e2, e2)))
-    return PatchGeometry(used, pts, fc, cross, area, degenerate, reach)
+    k = len(pts)
+    if adjacency is None or adjacency.n_nonmanifold:
+        border = border_edges(fc, k)
+    else:
+        h = np.flatnonzero(adjacency.nbr.ravel() < 0)  # half-edges no other face shares
+        flat = fc.ravel()
+        a, b = flat[h], flat[h - h % 3 + (h + 1) % 3]
+        keys = np.sort(np.minimum(a, b) * k + np.maximum(a, b))
+        border = np.column_stack([keys // k, keys % k])
+    return PatchGeometry(used, pts, fc, cross, area, degenerate, reach, border)
 
 
 def prepare(vertices, faces) -> tuple[np.ndarray, PatchGeometry]:
@@ -139,14 +153,14 @@ def mean_normal(patch: PatchGeometry) -> np.ndarray:
     return total / length
 
 
-def border_crossings(uv: np.ndarray, faces: np.ndarray) -> int:
+def border_crossings(uv: np.ndarray, faces: np.ndarray, border: np.ndarray | None = None) -> int:
     """How many pairs of the triangulation's border edges cross in (u,v) (edges sharing a vertex
     do not count). A map that flips no face is one-to-one exactly when its border does not cross
     itself: a map whose border crosses overlaps itself (two sheets over one place), even with
     every face the right way up."""
     from scipy.spatial import cKDTree
 
-    border = border_edges(faces, len(uv))
+    border = border_edges(faces, len(uv)) if border is None else border
     if len(border) < 4:
         return 0
     p, q = uv[border[:, 0]], uv[border[:, 1]]
