@@ -262,12 +262,11 @@ def flatten(
         raise ProxygridError(f"method: expected one of {_METHODS}, got {method!r}")
     sph = None if spheres is None else as_spheres(spheres)
     o = _one_oriented_piece(f)
-    oriented = o.faces
-    patch = patch_geometry(v, oriented, o.adjacency)
+    patch = patch_geometry(v, o.faces, o.adjacency)
     if detail is not None and not (np.isfinite(detail) and detail > 0):
         raise ProxygridError(f"detail: expected a positive length, got {detail!r}")
     uv, flips, name = _first_unfolded(patch, method, c, sph, None if detail is None else float(detail))
     normal = mean_normal(patch)
     at = place(patch, uv, c, normal, axis)
-    return Flattening(scatter(patch, len(v), at.uv), oriented, normal, at.u_dir, at.v_dir, flips, name,
+    return Flattening(scatter(patch, len(v), at.uv), o.faces, normal, at.u_dir, at.v_dir, flips, name,
                       at.anchor, at.anchor_face)
