@@ -22,7 +22,7 @@ from ._tolerances import CUT_MIN, EXIT_ROUNDS
 from .registry import PROJECTIONS, REGIONS
 from .select import Piece, PreparedMesh
 from .shapes import Shape, chord_exits, inside_any
-from .topology import face_adjacency, n_pieces
+from .topology import face_adjacency, half_edge_ends, n_pieces
 
 
 class SplitPatch(NamedTuple):
@@ -196,7 +196,6 @@ def _inside_pieces(piece: Piece, inside: np.ndarray) -> int:
     corner to one) is shared only by a face with the same three corners, which those edges join
     already; so the piece's own adjacency gives the count, with no adjacency of the cut faces."""
     adj = piece.adjacency if piece.adjacency is not None else face_adjacency(piece.faces)
-    flat = piece.faces.ravel()
-    h = adj.pair_edge
-    ends = inside[flat[h]] | inside[flat[h - h % 3 + (h % 3 + 1) % 3]]
+    a, b = half_edge_ends(piece.faces, adj.pair_edge)
+    ends = inside[a] | inside[b]
     return n_pieces(adj, len(piece.faces), keep=ends)

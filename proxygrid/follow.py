@@ -109,9 +109,10 @@ def median_edge(vertices: np.ndarray, piece: Any) -> float:
     return float(np.median(sides)) if sides.size else 0.0
 
 
-def sits_on(vertices: np.ndarray, piece: Any, radius: float) -> float:
-    """How near a solved piece a piece's nearest vertex must be for it to follow (module docstring)."""
-    return SITS_ON * radius + SITS_ON_EDGES * median_edge(vertices, piece)
+def sits_on(vertices: np.ndarray, piece: Any, radius: float, edge: float | None = None) -> float:
+    """How near a solved piece a piece's nearest vertex must be for it to follow (module docstring);
+    ``edge``: the piece's `median_edge`, where the caller has it."""
+    return SITS_ON * radius + SITS_ON_EDGES * (median_edge(vertices, piece) if edge is None else edge)
 
 
 def nearest(vertices: np.ndarray, ids: np.ndarray, surface: Surface) -> tuple[Closest, Surface]:
@@ -141,7 +142,7 @@ def on_solved(vertices: np.ndarray, piece: Any, surface: Surface, radius: float,
         return f"lies on a solved piece as a layer (within {LAYER_GAP:g} of the deformation radius)"
     edge = median_edge(vertices, piece)
     touches = dist.min() <= SITS_ON_EDGES * edge
-    if not hit and touches and dist.max() <= SITS_ON * radius + SITS_ON_EDGES * edge:
+    if not hit and touches and dist.max() <= sits_on(vertices, piece, radius, edge):
         return "touches a solved piece and lies within its reach"
     return None
 

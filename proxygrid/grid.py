@@ -28,7 +28,7 @@ from .registry import FORCE_KINDS, PROJECTIONS, REGIONS
 from .select import Piece
 from .shapes import distance_to_segment
 from .spacing import box_grid_size, grid_size
-from .topology import border_edges, border_loops, faces_touching, vertex_normals
+from .topology import border_edges, border_loops, faces_around, faces_touching, vertex_normals
 from .surface_metric import node_metric
 from .true_edge import Lift, edge_fractions
 
@@ -218,14 +218,9 @@ def lift_nodes(grid: transfer.Grid, cut: Cut, flat: FlatPiece) -> tuple[np.ndarr
     points = cut.points[: cut.n_real]
     held = flat.lift_faces[loc.face[loc.inside]]  # the corners of the triangles that hold nodes
     # the normals are read at those corners only: summed over the faces around them alone
-    needed = np.zeros(len(flat.lift_uv), dtype=bool)
-    needed[held] = True
-    if flat.lift_values is not None:  # a cut point's normal is from the two ends of its edge
-        rows = flat.lift_values[np.flatnonzero(needed)]
-        needed = np.zeros(len(points), dtype=bool)
-        needed[rows.indices] = True
-    faces = cut.piece.faces
-    vn = vertex_normals(points, faces[faces_touching(faces, needed)], unit=False)
+    # (a cut point's normal is from the two ends of its edge)
+    corners = held.ravel() if flat.lift_values is None else flat.lift_values[np.unique(held)].indices
+    vn = vertex_normals(points, faces_around(cut.piece.faces, corners, len(points)), unit=False)
     if flat.lift_values is not None:
         vn = flat.lift_values @ vn
     corners = vn[held]

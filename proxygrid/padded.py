@@ -33,6 +33,7 @@ from .flatten.piece import FlatPiece, anchor_of, carry_past_cuts, flatten_piece,
 from .flatten.place import place
 from .registry import DEFAULT_FORCE_KIND, PROJECTIONS, REGIONS
 from .select import PreparedMesh, select
+from .topology import face_normals, positions_in
 
 
 @dataclass(eq=False)
@@ -122,8 +123,7 @@ def _restricted(entry: _Padded, cut: Cut, states: Sequence[Any], u_axis: np.ndar
     """The cut region's FlatPiece from one padded map; OUTSIDE if the region leaves it, DISTORTED
     if the map's length scale varies over the region by more than PAD_SCALE_SPREAD."""
     ids = cut.piece.vertices
-    pos = np.minimum(np.searchsorted(entry.ids, ids), len(entry.ids) - 1)
-    found = entry.ids[pos] == ids
+    pos, found = positions_in(entry.ids, ids)
     uv = np.full((len(ids), 2), np.nan)
     uv[found] = entry.uv[pos[found]]
     values = cut.values()
@@ -156,8 +156,7 @@ def _restricted(entry: _Padded, cut: Cut, states: Sequence[Any], u_axis: np.ndar
 def _scale_spread(points: np.ndarray, faces: np.ndarray, uv: np.ndarray) -> float:
     """How much a map's length scale varies over faces: the 95th over the 5th percentile of the
     square root of each face's 3D area over its (u,v) area (faces of no (u,v) area left out)."""
-    p = points[faces]
-    area3 = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    area3 = 0.5 * np.linalg.norm(face_normals(points, faces), axis=1)
     area2 = np.abs(signed_areas(uv, faces))
     ok = (area2 > 0) & (area3 > 0)
     if not ok.any():

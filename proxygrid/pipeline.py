@@ -34,7 +34,7 @@ from .registry import DEFAULT_PROJECTION, DEFAULT_REGION, REGIONS, projection_na
 from .select import Piece, PreparedMesh, group_forces, select, split_at_folds
 from .solve import needs_solve, solve_static
 from .stats import DeformReport
-from .topology import border_edges, face_normals
+from .topology import border_edges, face_normals, positions_in
 
 
 @dataclass(frozen=True, eq=False)
@@ -288,8 +288,7 @@ class StaticResult:
         """(len(rows), 3) the displacement of the welded vertices ``rows`` (zero where none moved)."""
         out = np.zeros((len(rows), 3))
         for ids, values in self.blocks:
-            at = np.minimum(np.searchsorted(ids, rows), max(len(ids) - 1, 0))
-            hit = ids[at] == rows if len(ids) else np.zeros(len(rows), dtype=bool)
+            at, hit = positions_in(ids, rows)
             out[hit] += values[at[hit]]
         return out
 

@@ -22,7 +22,7 @@ from .registry import FORCE_KINDS, REGIONS
 from .shapes import Shape, inside_any, overlap, sample_spheres
 from ._tolerances import FOLD_PARTS_MAX
 from .weld import KDTREE_LEAF
-from .topology import Adjacency, compact, distinct, face_adjacency, face_centroids, face_normals
+from .topology import Adjacency, compact, distinct, face_adjacency, face_centroids, face_normals, manifold_pieces
 
 
 @dataclass(eq=False)
@@ -124,11 +124,7 @@ def select_pieces(prep: PreparedMesh, inside_ids: np.ndarray) -> list[Piece]:
     faces = prep.faces.take(face_ids, axis=0)
     m = len(faces)
     adjacency = face_adjacency(faces)
-    nbr = adjacency.nbr  # faces adjacent through manifold edges
-    # each face's row: its neighbours (itself across an edge without one), no conversion needed
-    indices = np.where(nbr >= 0, nbr, np.arange(m)[:, None]).ravel()
-    graph = sp.csr_matrix((np.ones(3 * m), indices, np.arange(0, 3 * m + 1, 3)), shape=(m, m))
-    count, labels = connected_components(graph, directed=False)
+    count, labels = manifold_pieces(adjacency, m)  # faces joined through manifold edges
     if count == 1:
         return [_claim(prep, [faces], np.array([m]), inside_ids)[0]._replace(adjacency=adjacency)]
     f_order = np.argsort(labels, kind="stable")

@@ -17,7 +17,7 @@ from scipy import ndimage
 from solver import Metric, metric_from_nodes
 
 from ._tolerances import METRIC_FLAT_TOL
-from .topology import faces_touching
+from .topology import faces_around
 
 
 def face_metric(points: np.ndarray, uv: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -70,10 +70,8 @@ def node_metric(shape: tuple[int, int], loc, points: np.ndarray, uv: np.ndarray,
     m, n = shape
     inside = loc.inside
     held = faces[loc.face[inside]]  # the corners of the triangles that hold nodes
-    needed = np.zeros(len(points), dtype=bool)
-    needed[held] = True
     # the vertex metric is read at those corners only: averaged over the faces around them alone
-    vg = vertex_metric(points, uv, faces[faces_touching(faces, needed)])
+    vg = vertex_metric(points, uv, faces_around(faces, held.ravel(), len(points)))
     g = np.full((m * n, 3), np.nan)
     g[inside] = np.einsum("pk,pkc->pc", loc.bary[inside], vg[held])
     g = g.reshape(m, n, 3)

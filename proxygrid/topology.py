@@ -27,9 +27,13 @@ __all__ = [
     "edge_keys",
     "face_adjacency",
     "face_normals",
+    "faces_around",
     "faces_touching",
+    "half_edge_ends",
+    "manifold_pieces",
     "n_pieces",
     "orient",
+    "positions_in",
     "vertex_normals",
 ]
 
@@ -206,12 +210,32 @@ class Orientation(NamedTuple):
     adjacency: Adjacency | None = None  # of ``faces`` as returned, when no face was re-wound
 
 
-def _manifold_pieces(adj: Adjacency, m: int) -> tuple[int, np.ndarray]:
+def _manifold_rows(adj: Adjacency, m: int) -> np.ndarray:
+    """(3 m,) each face's three neighbours across manifold edges (itself across an edge without
+    one): the column indices of the face graph's CSR rows, three a face, no sorting."""
+    return np.where(adj.nbr >= 0, adj.nbr, np.arange(m)[:, None]).ravel()
+
+
+def manifold_pieces(adj: Adjacency, m: int) -> tuple[int, np.ndarray]:
     """The pieces of the m faces connected through manifold edges: their count and each face's label."""
-    indices = np.where(adj.nbr >= 0, adj.nbr, np.arange(m)[:, None]).ravel()
-    graph = sp.csr_matrix((np.ones(3 * m), indices, np.arange(0, 3 * m + 1, 3)), shape=(m, m))
+    graph = sp.csr_matrix((np.ones(3 * m), _manifold_rows(adj, m), np.arange(0, 3 * m + 1, 3)), shape=(m, m))
     count, labels = csgraph.connected_components(graph, directed=True, connection="weak")
     return int(count), labels
+
+
+def half_edge_ends(faces: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The two vertices of the half-edges ``h`` (3 f + j: face f from its corner j to the next)."""
+    flat = faces.ravel()
+    return flat[h], flat[h - h % 3 + (h + 1) % 3]
+
+
+def positions_in(ids: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(pos, found): where each of ``values`` sits in the sorted ``ids`` and whether it is there
+    (``pos`` is a valid index only where ``found``)."""
+    if len(ids) == 0:
+        return np.zeros(len(values), dtype=np.int64), np.zeros(len(values), dtype=bool)
+    pos = np.minimum(np.searchsorted(ids, values), len(ids) - 1)
+    return pos, ids[pos] == values
 
 
 def _flips(adj: Adjacency, m: int) -> tuple[np.ndarray, np.ndarray, int]:
@@ -219,8 +243,8 @@ def _flips(adj: Adjacency, m: int) -> tuple[np.ndarray, np.ndarray, int]:
     graph through manifold edges, flips accumulated by pointer jumping), the pieces' labels and
     their number."""
     own = np.arange(m)
-    count, labels = _manifold_pieces(adj, m)
-    indices = np.where(adj.nbr >= 0, adj.nbr, own[:, None]).ravel()
+    count, labels = manifold_pieces(adj, m)
+    indices = _manifold_rows(adj, m)
     indptr = np.append(np.arange(0, 3 * m + 1, 3), 0)
     roots = np.zeros(1, np.int64) if count == 1 else np.unique(labels, return_index=True)[1]
     root = m  # a virtual root joined to the lowest face of each piece
@@ -250,7 +274,7 @@ def orient(faces: np.ndarray) -> Orientation:
     has = adj.nbr >= 0
     if not adj.same[has].any():
         # already wound consistently (the usual case): no breadth-first tree, only the pieces' count
-        return Orientation(faces.copy(), True, _manifold_pieces(adj, m)[0], adj.n_nonmanifold, adj)
+        return Orientation(faces.copy(), True, manifold_pieces(adj, m)[0], adj.n_nonmanifold, adj)
     flip, labels, count = _flips(adj, m)
     if count == 1:
         if 2 * np.count_nonzero(flip) > m:
@@ -270,6 +294,14 @@ def faces_touching(faces: np.ndarray, marked: np.ndarray) -> np.ndarray:
     the faces around those vertices (`vertex_normals`, an area-weighted mean) taken over these
     faces alone are the same, bit for bit, as over all."""
     return marked.take(faces[:, 0]) | marked.take(faces[:, 1]) | marked.take(faces[:, 2])
+
+
+def faces_around(faces: np.ndarray, corners: np.ndarray, n: int) -> np.ndarray:
+    """The faces (rows of ``faces``, over n vertices) with a corner among the vertex ids
+    ``corners``: all that sums over faces round those vertices need (`faces_touching`)."""
+    marked = np.zeros(n, dtype=bool)
+    marked[corners] = True
+    return faces[faces_touching(faces, marked)]
 
 
 def face_centroids(points: np.ndarray, faces: np.ndarray) -> np.ndarray:

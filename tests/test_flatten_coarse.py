@@ -57,9 +57,9 @@ class Spy:
         real_weights, real_solve = coarse.bilinear_weights, coarse.coarse_solve
 
         def weights(u0, spacing):
-            p, xy = real_weights(u0, spacing)
+            p = real_weights(u0, spacing)
             self.sizes.append(p.shape[1])
-            return p, xy
+            return p
 
         def solve(*args):
             z = real_solve(*args)

@@ -261,10 +261,10 @@ def flatten(
     if method not in _METHODS:
         raise ProxygridError(f"method: expected one of {_METHODS}, got {method!r}")
     sph = None if spheres is None else as_spheres(spheres)
-    o = _one_oriented_piece(f)
-    patch = patch_geometry(v, o.faces, o.adjacency)
     if detail is not None and not (np.isfinite(detail) and detail > 0):
         raise ProxygridError(f"detail: expected a positive length, got {detail!r}")
+    o = _one_oriented_piece(f)
+    patch = patch_geometry(v, o.faces, o.adjacency)
     uv, flips, name = _first_unfolded(patch, method, c, sph, None if detail is None else float(detail))
     normal = mean_normal(patch)
     at = place(patch, uv, c, normal, axis)

@@ -129,9 +129,9 @@ def _on_sphere(patch: PatchGeometry, pole: int) -> np.ndarray | None:
     return _chord_map(ray - ray[pole], ray[pole], float(np.sqrt(rho2)))
 
 
-def bilinear_weights(u0: np.ndarray, spacing: float) -> tuple[sp.csr_matrix, np.ndarray]:
-    """(P, nodes): P (k, m) the bilinear weights of each point on the lattice of ``spacing`` over the
-    points' bounding box, on the m nodes any point uses; nodes (m, 2) those nodes' positions."""
+def bilinear_weights(u0: np.ndarray, spacing: float) -> sp.csr_matrix:
+    """P (k, m): the bilinear weights of each point on the lattice of ``spacing`` over the points'
+    bounding box, on the m nodes any point uses."""
     lo = u0.min(axis=0)
     g = (u0 - lo) / spacing
     cells = np.maximum(np.ceil(g.max(axis=0)).astype(np.int64), 1)
@@ -145,11 +145,9 @@ def bilinear_weights(u0: np.ndarray, spacing: float) -> tuple[sp.csr_matrix, np.
     used = np.zeros(nx * (cells[1] + 1), dtype=bool)
     used[cols.ravel()] = True
     compact = np.cumsum(used) - 1
-    node = np.flatnonzero(used)
     k = len(u0)
-    p = sp.csr_matrix((vals.ravel(), compact[cols].ravel(), np.arange(0, 4 * k + 1, 4)), shape=(k, len(node)))
-    xy = lo + spacing * np.column_stack([node % nx, node // nx])
-    return p, xy
+    return sp.csr_matrix((vals.ravel(), compact[cols].ravel(), np.arange(0, 4 * k + 1, 4)),
+                         shape=(k, int(used.sum())))
 
 
 def coarse_solve(a: sp.csc_matrix, patch: PatchGeometry, pins: tuple[int, int], detail: float,
@@ -164,7 +162,7 @@ def coarse_solve(a: sp.csc_matrix, patch: PatchGeometry, pins: tuple[int, int], 
     u0 = provisional_map(patch, center)
     if u0 is None:
         return None
-    p, _ = bilinear_weights(u0, COARSE_LATTICE * detail)
+    p = bilinear_weights(u0, COARSE_LATTICE * detail)
     m = p.shape[1]
     rows = p[list(pins)].toarray()  # (2, m): each pin's four weights
     if np.count_nonzero(rows[0] * rows[1]):

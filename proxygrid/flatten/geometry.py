@@ -14,7 +14,7 @@ import numpy as np
 from .._errors import ProxygridError
 from .._tolerances import DEGENERATE_TOL, FLIP_TOL, NORMAL_TOL, PAIR_MARGIN
 from .._validate import as_triangles, as_vertices
-from ..topology import Adjacency, border_edges, cross_rows
+from ..topology import Adjacency, border_edges, cross_rows, half_edge_ends
 
 
 class PatchGeometry(NamedTuple):
@@ -79,9 +79,7 @@ def patch_geometry(vertices: np.ndarray, faces: np.ndarray, adjacency: Adjacency
     if adjacency is None or adjacency.n_nonmanifold:
         border = border_edges(fc, k)
     else:
-        h = np.flatnonzero(adjacency.nbr.ravel() < 0)  # half-edges no other face shares
-        flat = fc.ravel()
-        a, b = flat[h], flat[h - h % 3 + (h + 1) % 3]
+        a, b = half_edge_ends(fc, np.flatnonzero(adjacency.nbr.ravel() < 0))  # half-edges no face shares
         keys = np.sort(np.minimum(a, b) * k + np.maximum(a, b))
         border = np.column_stack([keys // k, keys % k])
     return PatchGeometry(used, pts, fc, cross, area, degenerate, reach, border)

@@ -122,13 +122,18 @@ def _normal_equations(a: sp.csc_matrix, patch: PatchGeometry, pins: tuple[int, i
     """[lhs, rhs] of the LSCM's normal equations for the free vertices (the two pinned ones
     numbered last, held at 0 and at the distance between them), in a list the solve empties."""
     k = len(patch.points)
-    free = np.ones(k, dtype=bool)
-    free[list(pins)] = False
-    a = a[:, np.concatenate([np.flatnonzero(free), list(pins)])]
+    a = a[:, np.concatenate([np.flatnonzero(_free(k, pins)), list(pins)])]
     a_free, a_pin = a[:, : k - 2], a[:, k - 2 :]
     a_herm = a_free.conj().T.tocsc()
     rhs = -(a_herm @ (a_pin @ _pinned(patch, pins)))
     return [(a_herm @ a_free).tocsc(), rhs]
+
+
+def _free(k: int, pins: tuple[int, int]) -> np.ndarray:
+    """(k,) bool: the vertices the LSCM solves for (all but the two pinned)."""
+    free = np.ones(k, dtype=bool)
+    free[list(pins)] = False
+    return free
 
 
 def _pinned(patch: PatchGeometry, pins: tuple[int, int]) -> np.ndarray:
@@ -141,8 +146,7 @@ def _full_solve(system: list, patch: PatchGeometry, pins: tuple[int, int]) -> np
     matrix is not kept beside its factors). The normal matrix is Hermitian positive definite."""
     pts = patch.points
     k = len(pts)
-    free = np.ones(k, dtype=bool)
-    free[list(pins)] = False
+    free = _free(k, pins)
     try:
         z = _solve(system, pts[free])
     except RuntimeError as exc:  # exactly singular: disconnected or degenerate patch
