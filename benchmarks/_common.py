@@ -240,7 +240,7 @@ def bunny_flat_site(candidates: int = 300, seed: int = 0):
     """The flattest of ``candidates`` seeded bunny vertices at the radius of ``bunny_force_site`` (the
     smallest spread off the fitted plane), pushed inward along that plane's normal: (center,
     direction, deformation radius). It lies on the bunny's back."""
-    from proxygrid.select import prepared
+    from proxygrid.pipeline.select import prepared
 
     m = bunny(0)
     V = m.welded_vertices

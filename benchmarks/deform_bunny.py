@@ -18,7 +18,7 @@ import numpy as np
 import trimesh
 
 import proxygrid as pg
-from proxygrid.select import prepared
+from proxygrid.pipeline.select import prepared
 
 MESHES = Path(__file__).resolve().parents[1] / ".." / "shared" / "meshes"
 STAGES = ("region", "projection", "grid", "solve", "transfer")

@@ -58,7 +58,7 @@ def _child(folder: Path, level: int, resolution: int, source: str) -> dict:
     with proxygrid imported, before anything is read) of each phase."""
     import proxygrid as pg
     from proxygrid import budget
-    from proxygrid.select import prepared
+    from proxygrid.pipeline.select import prepared
 
     site = json.loads((folder / "site.json").read_text())  # the base bunny's: the same site at every level
     interpreter = _status("VmRSS")

@@ -3,7 +3,7 @@
     python -m benchmarks.output_formats [--repeat 2]      (from the project root; reads ../shared/meshes)
 
 Two runs, each computed once and held in memory, then written in every format with
-`proxygrid.frame_writers.write_frames` (best of --repeat, seconds of writing only): the demo scene
+`proxygrid.io.frame_writers.write_frames` (best of --repeat, seconds of writing only): the demo scene
 (data/demo.toml, 60 frames) and 60 frames of the once-subdivided bunny (trimesh.remesh.subdivide,
 about 139k vertices) under a held force. Prints the bytes on disk, the write time, and for USD the
 number of time samples.
@@ -21,14 +21,14 @@ import numpy as np
 import trimesh
 
 import proxygrid as pg
-from proxygrid.frame_writers import write_frames
+from proxygrid.io.frame_writers import write_frames
 
 ROOT = Path(__file__).resolve().parents[1]
 FORMATS = ("obj", "ply", "usd", "pc2")
 
 
 def demo_run() -> tuple[pg.Mesh, float, list]:
-    from proxygrid.scenefile import load_scene
+    from proxygrid.scene.scenefile import load_scene
 
     sf = load_scene(ROOT / "data" / "demo.toml")
     return sf.scene.mesh, sf.scene.fps, [(f.number, f.vertices) for f in sf.scene.frames(*sf.frames)]

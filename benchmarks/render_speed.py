@@ -15,7 +15,7 @@ Reported, in one fresh process:
   it checks the render options, before the simulation);
 - ``first image (cold)``: from the `render_frames` call to the first image written, in the
   process's first sequence (the render window, its OpenGL context and the shaders are made; with
-  ``--warm-up``, `proxygrid.render.warm_up` made them before the simulation, as the command line does);
+  ``--warm-up``, `proxygrid.render.frames.warm_up` made them before the simulation, as the command line does);
 - ``first image (warm)``: the same in a later sequence, which draws in the plotter the first one
   kept; best of ``--repeat``;
 - ``later frames``: the median time between two images; and the ratios of the first images to it.
@@ -34,8 +34,8 @@ import numpy as np
 import trimesh
 
 import proxygrid as pg
-from proxygrid.render_options import RenderOptions, parse_size
-from proxygrid.select import prepared
+from proxygrid.render.options import RenderOptions, parse_size
+from proxygrid.pipeline.select import prepared
 
 ROOT = Path(__file__).resolve().parents[1]
 BUNNY = ROOT / ".." / "shared" / "meshes" / "stanford-bunny.obj"
@@ -53,7 +53,7 @@ def scene_for(mesh: pg.Mesh, resolution: int) -> pg.Scene:
 
 def render_once(held, scene, size) -> tuple[float, float, int]:
     """(seconds to the first image, median seconds between later images, images rendered)."""
-    from proxygrid.render import render_frames
+    from proxygrid.render.frames import render_frames
 
     stamps: list[float] = []
     with tempfile.TemporaryDirectory() as out:
@@ -101,7 +101,7 @@ def main(argv=None) -> None:
     print(f"import of pyvista, vtk and matplotlib: {time.perf_counter() - t:.2f} s" + (" (already loaded)" if loaded
                                                                                       else ""))
     if args.warm_up:
-        from proxygrid.render import warm_up
+        from proxygrid.render.frames import warm_up
 
         t = time.perf_counter()
         warm_up()

@@ -20,7 +20,7 @@ import numpy as np
 import trimesh
 
 import proxygrid as pg
-from proxygrid.select import prepared
+from proxygrid.pipeline.select import prepared
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -70,9 +70,9 @@ def main(argv=None) -> None:
             report(f"bunny x2 {proj:9s} {label:6s}", fps, summary, args.frames)
     demo = ROOT / "data" / "demo.toml"
     if demo.exists():
-        from proxygrid.scenefile import load_scene
+        from proxygrid.scene.scenefile import load_scene
 
-        from proxygrid.scenefile import build_scene
+        from proxygrid.scene.scenefile import build_scene
 
         sf = load_scene(demo)
         options = {**sf.spec.options, **timing}

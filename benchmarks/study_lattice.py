@@ -1,4 +1,4 @@
-"""Study 7b, issue 16: the conformal map at the grid's scale (`proxygrid.flatten.coarse`) on dense meshes.
+"""Study 7b, issue 16: the conformal map at the grid's scale (`proxygrid.pipeline.flatten.coarse`) on dense meshes.
 
     python -m benchmarks.study_lattice [--quick] [--out DIR]
 
@@ -15,8 +15,8 @@ from __future__ import annotations
 import numpy as np
 
 import proxygrid as pg
-from proxygrid.flatten import coarse
-from proxygrid.select import prepared
+from proxygrid.pipeline.flatten import coarse
+from proxygrid.pipeline.select import prepared
 
 from ._common import StudyResult, best_of, plot_ms, print_table, write_csv
 

@@ -12,7 +12,7 @@ force radius), D = 1.
 
 - Flat, randomly triangulated sheets (a jittered lattice, Delaunay) under a uniform load over the whole
   deformation disc, proxygrid with its default projection (conformal; on the denser sheets the map at
-  the grid's scale, `proxygrid.flatten.coarse`): the clamped circular plate,
+  the grid's scale, `proxygrid.pipeline.flatten.coarse`): the clamped circular plate,
   w = q (a^2 - r^2)^2 / (64 D); error = the largest error at the region's vertices relative to w(0);
   several mesh densities and grid resolutions.
 - The bunny (0 to 2 subdivisions), conformal flattening, at two sites: its back (the flattest of 300
@@ -28,13 +28,14 @@ linear solve alone (proxygrid: factorization and solve of the grid system; libig
 from __future__ import annotations
 
 import time
+import warnings
 
 import numpy as np
 import scipy.sparse as sp
 
 import proxygrid as pg
 from proxygrid.registry import DEFAULT_PROJECTION
-from proxygrid.select import prepared
+from proxygrid.pipeline.select import prepared
 from solver import Coefficients, static_solve
 
 from ._common import (StudyResult, best_of, bunny, bunny_flat_site, bunny_force_site, have_bunny, print_table,
@@ -92,9 +93,14 @@ def pg_static(mesh, center, direction, magnitude, force_radius, radius, resoluti
     time of its grid system (timed apart, after the call)."""
     force = pg.Force(center, direction, magnitude, force_radius, radius)
     report = pg.DeformReport()
-    t0 = time.perf_counter()
-    verts = pg.deform(mesh, [force], resolution=resolution, projection=projection, report=report)
-    total = time.perf_counter() - t0
+    with warnings.catch_warnings():
+        # the flat sheet's load covers the whole disc (force radius 2a, deformation radius a), as libigl's
+        # does: the warning that says so is the point, not news (it stays in report.warnings)
+        warnings.filterwarnings("ignore", r"forces\[0\]: its force radius .* exceeds its deformation radius",
+                                pg.ProxygridWarning)
+        t0 = time.perf_counter()
+        verts = pg.deform(mesh, [force], resolution=resolution, projection=projection, report=report)
+        total = time.perf_counter() - t0
     w = np.zeros((len(mesh.welded_vertices), 3))
     w[mesh.weld_index] = verts - mesh.vertices
     g = report.grids[0]

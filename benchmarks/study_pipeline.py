@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 import proxygrid as pg
-from proxygrid.select import prepared
+from proxygrid.pipeline.select import prepared
 
 from ._common import (StudyResult, bunny, bunny_force_site, have_bunny, print_table, save_figure, sphere,
                       write_csv)
@@ -91,7 +91,7 @@ def write_ms(mesh, vertices) -> float:
 def render_ms(mesh, center, direction, radius) -> float | None:
     """One off-screen render of a static frame, ms (None when rendering fails here)."""
     try:
-        from proxygrid.render import render_frames
+        from proxygrid.render.frames import render_frames
 
         scene = pg.Scene(mesh, pg.Material(), [pg.Force(center, direction, 1.0, radius / 3, radius)])
         frames = [scene.frame(1), scene.frame(2)]

@@ -27,7 +27,7 @@ import time
 import numpy as np
 
 import proxygrid as pg
-from proxygrid.select import prepared
+from proxygrid.pipeline.select import prepared
 
 from ._common import StudyResult, best_of, bunny, bunny_force_site, have_bunny, plot_ms, print_table, write_csv
 

@@ -16,8 +16,8 @@ import textwrap
 import time
 from pathlib import Path
 
-from proxygrid.dask_cluster import client_for
-from proxygrid.sweep_driver import sweep
+from proxygrid.farm.cluster import client_for
+from proxygrid.farm.sweep import sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = """

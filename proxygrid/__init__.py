@@ -9,11 +9,12 @@ pyvista and vtk only when something renders.
 
 from ._errors import MeshError, ProxygridError, ProxygridMemoryError, ProxygridWarning, SceneError
 from .deform import DeformReport, deform
-from .mesh import Mesh, load_mesh, save_mesh
+from .io.mesh import Mesh
+from .io.files import load_mesh, save_mesh
 from .model import Force, Material
-from .scene import Frame, Scene
-from .scenefile import SceneFile, load_scene
-from .sweep_driver import sweep
+from .scene.scene import Frame, Scene
+from .scene.scenefile import SceneFile, load_scene
+from .farm.sweep import sweep
 
 __all__ = [
     "DeformReport",

@@ -23,7 +23,7 @@ class ProxygridWarning(UserWarning):
 
 class FoldError(ProxygridError):
     """A patch that every map folds (flips faces, or overlaps its own border): the pipeline splits it
-    where it turns over (`proxygrid.select.split_at_folds`) before giving it up."""
+    where it turns over (`proxygrid.pipeline.select.split_at_folds`) before giving it up."""
 
 
 class ProxygridMemoryError(ProxygridError, MemoryError):

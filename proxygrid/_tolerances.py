@@ -134,7 +134,7 @@ flat piece): the grid keeps the flat stencil, bit for bit."""
 
 # --------------------------------------------------------------------------- moving forces (issue 16)
 PAD_MARGIN = 0.5
-"""A moving force's padded patch (`proxygrid.padded`) reaches this many deformation radii past its
+"""A moving force's padded patch (`proxygrid.pipeline.padded`) reaches this many deformation radii past its
 region (and wake) when it is made; it is reused while the region stays inside it."""
 PAD_KEEP = 4
 """A scene keeps at most this many padded maps (the least recently used dropped)."""
@@ -145,7 +145,7 @@ where it varies more (a strongly curved cap, whose wider conformal map shrinks t
 grid's nodes would be spread unevenly over the dent, so the region is flattened itself."""
 WAKE_SHAPES = 4
 """A moving force's wake keeps its newest WAKE_SHAPES - 1 regions as they are and merges the older ones
-into capsules that hold them (`proxygrid.wake`): one along a straight path, so a frame's region test and
+into capsules that hold them (`proxygrid.pipeline.wake`): one along a straight path, so a frame's region test and
 grid do not grow with the frames already run (regions that allow segments)."""
 WAKE_MERGE_TOL = 1e-4
 """A merged wake capsule is at most this much wider than the widest region it holds (a curved path
@@ -154,7 +154,7 @@ gets one capsule per stretch whose sagitta stays within it)."""
 # --------------------------------------------------------------------------- flatten solve (issue 16)
 ND_MIN = 5000
 """From this many unknowns the flattening's sparse system is factorized in a nested-dissection order
-(`proxygrid.flatten.ordering`) rather than SuperLU's COLAMD: less fill on a large patch."""
+(`proxygrid.pipeline.flatten.ordering`) rather than SuperLU's COLAMD: less fill on a large patch."""
 ND_LEAF = 32
 """Nested dissection stops at parts of this many unknowns."""
 LSCM_PANEL = 6
@@ -163,7 +163,7 @@ panel workspace is about 32 bytes an unknown a column, 30 of the 165 MB the fact
 unknowns peaked at, and 6 factorizes as fast (0.09 s at 17,133 unknowns, 0.52 to 0.58 s at 67,523)."""
 
 COARSE_LATTICE = 2.0
-"""The conformal map at the grid's scale (`proxygrid.flatten.coarse`): its lattice's spacing, in proxy
+"""The conformal map at the grid's scale (`proxygrid.pipeline.flatten.coarse`): its lattice's spacing, in proxy
 grid spacings."""
 COARSE_EDGES = 3.0
 """... used where the lattice's spacing is at least this many median edge lengths of the patch (the

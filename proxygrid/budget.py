@@ -11,7 +11,7 @@ cgroup's headroom, MemAvailable or RLIMIT_AS, whichever is smallest) the run is 
 - from the options alone, before the mesh is read (`check_options`: ``resolution`` nodes a side, or
   the fewest nodes ``spacing`` gives the smallest deformation radius);
 - with the grid's exact size, before any of its arrays is allocated (`check_grid`, from
-  `proxygrid.grid.build_grid`);
+  `proxygrid.pipeline.grid.build_grid`);
 - before each factorization (`solver.footprint.check_factorization`).
 
 A MemoryError that still happens in the pipeline becomes a `ProxygridMemoryError` (`memory_errors`).
@@ -81,8 +81,8 @@ def _radii(forces: Sequence[Any]) -> list[float]:
 
 def _side(options: Any, radius: float) -> int:
     """Nodes a side of the grid of a deformation ``radius`` on a flat piece: the grid stage's own rule
-    (`proxygrid.spacing.grid_size`, or `box_grid_size` for the box region)."""
-    from .spacing import box_grid_size, grid_size
+    (`proxygrid.pipeline.spacing.grid_size`, or `box_grid_size` for the box region)."""
+    from .pipeline.spacing import box_grid_size, grid_size
 
     size = box_grid_size if REGIONS[options.region].square else grid_size
     return size(radius, options.resolution, options.spacing)[1]

@@ -10,11 +10,11 @@ import numpy as np
 from . import budget
 from ._errors import ProxygridError
 from ._warn import emit
-from .mesh import load_mesh
+from .io.files import load_mesh
 from .model import Force, Material, force_list
-from .pipeline import GridOptions, check_forces_fit, static_path
+from .pipeline.run import GridOptions, check_forces_fit, static_path
 from .registry import DEFAULT_PROJECTION, DEFAULT_REGION, ProjectionName, RegionName
-from .select import prepared
+from .pipeline.select import prepared
 from .stats import DeformReport
 
 __all__ = ["DeformReport", "deform"]

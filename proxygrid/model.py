@@ -10,7 +10,7 @@ import numpy as np
 from solver import Coefficients, SolverError
 
 from ._errors import SceneError
-from .keyframes import Track, track
+from .scene.keyframes import Track, track
 from .registry import DEFAULT_FORCE_KIND, FORCE_KINDS, kinds_with
 
 

@@ -2,7 +2,7 @@
 
 The command line, scene files, validation and error messages read their names, defaults and
 properties from here (as trimesh's exchange loaders or pyvista's readers by extension). To add a
-projection: write its flattener in a module of ``proxygrid.flatten`` (a function
+projection: write its flattener in a module of ``proxygrid.pipeline.flatten`` (a function
 ``(patch, center, spheres, detail) -> (k, 2) uv``, or None where it does not apply; ``detail``
 (the grid spacing, or None) may be ignored) and add one
 `Projection` entry below. To add a force kind: write a module in ``proxygrid.forces`` with the
@@ -44,7 +44,7 @@ class Projection:
     #: planar projection keeps lengths in its plane; the boundary-first map keeps them where the
     #: surface leaves the sphere).
     area_scaled: bool
-    #: The piece is cut exactly at the region's edge first (`proxygrid.cut`) and only the part
+    #: The piece is cut exactly at the region's edge first (`proxygrid.pipeline.cut`) and only the part
     #: inside is flattened (the boundary-first map handles the sphere itself).
     cut: bool
     #: A user may ask for it (the mean-value embedding is the last resort only).
@@ -70,15 +70,15 @@ def _by_name(*entries):
 
 
 PROJECTIONS: dict[str, Projection] = _by_name(
-    Projection("conformal", "proxygrid.flatten.lscm:conformal_uv", area_scaled=True, cut=True,
+    Projection("conformal", "proxygrid.pipeline.flatten.lscm:conformal_uv", area_scaled=True, cut=True,
                selectable=True, fallback=0, summary="least-squares conformal map (the default)", conformal=True),
-    Projection("planar", "proxygrid.flatten.planar:planar_uv", area_scaled=False, cut=True,
+    Projection("planar", "proxygrid.pipeline.flatten.planar:planar_uv", area_scaled=False, cut=True,
                selectable=True, fallback=2, summary="projection on the fitted plane (fast, flat regions)"),
-    Projection("boundary-first", "proxygrid.flatten.boundary_first:boundary_first_uv", area_scaled=False,
+    Projection("boundary-first", "proxygrid.pipeline.flatten.boundary_first:boundary_first_uv", area_scaled=False,
                cut=False, selectable=True, fallback=1,
                summary="boundary-first conformal map (lengths kept where the surface leaves the sphere)",
                conformal=True),
-    Projection("mean-value", "proxygrid.flatten.mean_value:mean_value_uv", area_scaled=True, cut=True,
+    Projection("mean-value", "proxygrid.pipeline.flatten.mean_value:mean_value_uv", area_scaled=True, cut=True,
                selectable=False, fallback=None, summary="mean-value embedding (the last resort: cannot fold)"),
 )
 DEFAULT_PROJECTION: ProjectionName = "conformal"
@@ -175,7 +175,7 @@ class OutputFormat:
     suffix: str
     #: One file per frame (DIR/<mesh>.0001<suffix>, ...); otherwise one cache file DIR/<mesh><suffix>.
     sequence: bool
-    #: "module:class" of its `proxygrid.frame_writers.FrameWriter`, resolved when first used.
+    #: "module:class" of its `proxygrid.io.frame_writers.FrameWriter`, resolved when first used.
     writer: str
     #: The module it needs that is not a dependency, the extra that installs it and the package on
     #: PyPI that provides it (None: none).
@@ -192,14 +192,14 @@ class OutputFormat:
 
 
 OUTPUT_FORMATS: dict[str, OutputFormat] = _by_name(
-    OutputFormat("obj", ".obj", sequence=True, writer="proxygrid.frame_writers:MeshSequence", needs=None,
+    OutputFormat("obj", ".obj", sequence=True, writer="proxygrid.io.frame_writers:MeshSequence", needs=None,
                  summary="one OBJ file per frame, in the input's own numbering (the default)"),
-    OutputFormat("ply", ".ply", sequence=True, writer="proxygrid.frame_writers:MeshSequence", needs=None,
+    OutputFormat("ply", ".ply", sequence=True, writer="proxygrid.io.frame_writers:MeshSequence", needs=None,
                  summary="one PLY file per frame, in the input's own numbering"),
-    OutputFormat("usd", ".usd", sequence=False, writer="proxygrid.usd:UsdCache", needs=("pxr", "usd", "usd-core"),
+    OutputFormat("usd", ".usd", sequence=False, writer="proxygrid.io.usd:UsdCache", needs=("pxr", "usd", "usd-core"),
                  summary="one USD file (DIR/<mesh>.usd): the rest topology, UVs and time-sampled points",
                  text_suffix=".usda"),
-    OutputFormat("pc2", ".pc2", sequence=False, writer="proxygrid.pc2:Pc2Cache", needs=None,
+    OutputFormat("pc2", ".pc2", sequence=False, writer="proxygrid.io.pc2:Pc2Cache", needs=None,
                  summary="a POINTCACHE2 point cache DIR/<mesh>.pc2 plus the rest mesh DIR/<mesh>.obj",
                  rest_mesh=True),
 )

@@ -62,7 +62,7 @@ class DeformReport:
         with no solved surface near to follow).
     followed : list of str
         Pieces of a region not solved alone that were made to follow the solved surface they sit
-        on (`proxygrid.follow`), each with why.
+        on (`proxygrid.pipeline.follow`), each with why.
     timings : dict
         Seconds by stage: region, projection, grid, solve, transfer.
     warnings : list of str
@@ -106,7 +106,7 @@ class FrameStats(_ItemAccess):
         What the user must be told about this frame (as `DeformReport.warnings`); a scene issues
         each condition as a `proxygrid.ProxygridWarning` once, but every frame it holds in lists it.
     render : str or None
-        Set by `proxygrid.render.render_frames`: "rendered" or "copied".
+        Set by `proxygrid.render.frames.render_frames`: "rendered" or "copied".
     """
 
     solves: int = 0

@@ -102,15 +102,3 @@ def field(name: str, value: Any, shape: tuple[int, int], k: int | None) -> np.nd
         bad = int((~np.isfinite(a)).sum())
         raise SolverError(f"{name}: contains {bad} NaN or inf value(s)")
     return a
-
-
-def edge_with_slopes(edge: Any, mask: np.ndarray, slopes: np.ndarray) -> np.ndarray | None:
-    """The checked (M, N, 8) edge fractions, refused together with a nonzero slope."""
-    from .curved_edge import check_edge
-
-    if edge is not None and np.any(slopes != 0):
-        raise SolverError(
-            f"edge given with slopes={tuple(float(x) for x in slopes)}: a curved edge is clamped flat "
-            "(zero slope); slopes su0, su1, sv0, sv1 need the plain rule (edge=None)"
-        )
-    return check_edge(edge, mask)

@@ -169,6 +169,16 @@ def check_edge(edge: Any, mask: np.ndarray) -> np.ndarray | None:
     return e
 
 
+def edge_with_slopes(edge: Any, mask: np.ndarray, slopes: np.ndarray) -> np.ndarray | None:
+    """The checked (M, N, 8) edge fractions, refused together with a nonzero slope."""
+    if edge is not None and np.any(slopes != 0):
+        raise SolverError(
+            f"edge given with slopes={tuple(float(x) for x in slopes)}: a curved edge is clamped flat "
+            "(zero slope); slopes su0, su1, sv0, sv1 need the plain rule (edge=None)"
+        )
+    return check_edge(edge, mask)
+
+
 def edge_correction(
     shape: tuple[int, int],
     h: float,

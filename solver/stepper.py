@@ -13,6 +13,7 @@ from . import footprint
 from ._errors import SolverError
 from .banded import factorize as banded_factorize
 from .coefficients import Coefficients
+from .curved_edge import edge_with_slopes
 from .metric import Metric, check_metric
 from .operators import Operator, assemble, slope_load
 from .schemes import (
@@ -141,7 +142,7 @@ class Stepper:
             self.k = 3
         self.slopes, self.normal = check.slopes_and_normal(slopes, normal, self.k)
         self.mask = check.active_mask(active, self.shape)
-        self.edge = check.edge_with_slopes(edge, self.mask, self.slopes)
+        self.edge = edge_with_slopes(edge, self.mask, self.slopes)
         self.metric = check_metric(metric, self.shape)
         self.scheme: str = scheme
         self.backend: str = backend
@@ -497,7 +498,7 @@ def static_solve(
         raise SolverError(f"coefficients: expected solver.Coefficients, got {type(coefficients)}")
     s, nv = check.slopes_and_normal(slopes, normal, k)
     mask = check.active_mask(active, shape)
-    e = check.edge_with_slopes(edge, mask, s)
+    e = edge_with_slopes(edge, mask, s)
     g_metric = check_metric(metric, shape)
     op = assemble(shape, h, coefficients, mask, edge=e, metric=g_metric)
     g = slope_load(op, h, coefficients, s, nv, k)

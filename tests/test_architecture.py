@@ -57,15 +57,15 @@ def test_every_projection_force_kind_and_region_name_is_a_literal_in_the_registr
 
 #: The pipeline's stages (DESIGN.md "From mesh to grid and back") and the modules of each.
 STAGES = {
-    "select": ("proxygrid.select",),
-    "cut": ("proxygrid.cut",),
-    "flatten": ("proxygrid.flatten",),
-    "grid": ("proxygrid.grid", "proxygrid.true_edge", "proxygrid.surface_metric"),
-    "solve": ("proxygrid.solve",),
-    "transfer": ("proxygrid.writeback",),
+    "select": ("proxygrid.pipeline.select",),
+    "cut": ("proxygrid.pipeline.cut",),
+    "flatten": ("proxygrid.pipeline.flatten",),
+    "grid": ("proxygrid.pipeline.grid", "proxygrid.pipeline.true_edge", "proxygrid.pipeline.surface_metric"),
+    "solve": ("proxygrid.pipeline.solve",),
+    "transfer": ("proxygrid.pipeline.writeback",),
 }
 #: What drives the stages.
-ORCHESTRATORS = ("proxygrid.deform", "proxygrid.pipeline", "proxygrid.scene")
+ORCHESTRATORS = ("proxygrid.deform", "proxygrid.pipeline.run", "proxygrid.scene.scene")
 #: Reading a hand-off's derived values is not a stay in the stage that made it.
 ACCESSORS = ("ProxyGrid.h", "ProxyGrid.shape", "ProxyGrid.edge_for", "Cut.n_real", "Cut.values")
 

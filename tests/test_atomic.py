@@ -1,8 +1,8 @@
-"""Tests of proxygrid._atomic: a whole new file or the old one untouched, and no temporary file left."""
+"""Tests of proxygrid.io.atomic: a whole new file or the old one untouched, and no temporary file left."""
 
 import pytest
 
-from proxygrid._atomic import write_atomic
+from proxygrid.io.atomic import write_atomic
 
 
 def test_writes_the_whole_file(tmp_path):

@@ -16,14 +16,18 @@ import struct
 import subprocess
 import sys
 import textwrap
+import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import proxygrid as pg
-from proxygrid import obj as obj_file
-from proxygrid.cli import main
+from proxygrid.io import obj as obj_file
+from proxygrid._warn import key_of
+
+from _reported import warned_as_reported
+from proxygrid.cli.main import main
 
 ROOT = Path(__file__).resolve().parents[1]
 FORCE = ["--center", "0,0,0", "--direction", "0,0,-1", "--magnitude", "50", "--force-radius", "0.3",
@@ -219,7 +223,9 @@ def test_awkward_meshes_deform_or_report_the_piece_left_unmoved(name, tmp_path, 
     v, f, reported, moves = awkward_meshes()[name]
     force = pg.Force(center=[0, 0, 0], direction=[0, 0, -1], magnitude=50, force_radius=0.3, deform_radius=0.7)
     report = pg.DeformReport()
-    out = pg.deform((v, f), [force], resolution=9, report=report)
+    with warned_as_reported(report):  # each condition warned once per call
+        out = pg.deform((v, f), [force], resolution=9, report=report)
+    assert set(report.warnings) == set(report.skipped) | set(report.followed)  # every piece said
     assert np.isfinite(out).all()
     far = np.linalg.norm(v, axis=1) >= 0.7
     assert np.array_equal(out[far], v[far])  # nothing outside the sphere moves
@@ -228,7 +234,11 @@ def test_awkward_meshes_deform_or_report_the_piece_left_unmoved(name, tmp_path, 
     else:
         assert report.skipped == []
     assert (np.abs(out - v).max() > 0) == moves
-    frames = list(pg.Scene((v, f), forces=[force], resolution=9, material=pg.Material(damping=2.0)).frames(1, 3))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        frames = list(pg.Scene((v, f), forces=[force], resolution=9, material=pg.Material(damping=2.0)).frames(1, 3))
+    said = {key_of(m): str(m) for m in reversed(report.warnings)}  # the first message of each condition
+    assert sorted(str(w.message) for w in caught) == sorted(said.values())  # the same, once a scene
     assert all(np.isfinite(fr.vertices).all() and np.array_equal(fr.vertices[far], v[far]) for fr in frames)
     # and through the command line: exit 0, whole frames
     mesh = tmp_path / "sheet.obj"
@@ -244,8 +254,11 @@ def test_awkward_meshes_deform_or_report_the_piece_left_unmoved(name, tmp_path, 
 def test_a_force_far_from_everything_moves_nothing(tmp_path, capsys):
     v, f = sheet_arrays()
     force = pg.Force(center=[1e3, 0, 0], direction=[0, 0, -1], magnitude=1e9, force_radius=0.3, deform_radius=0.7)
-    assert np.array_equal(pg.deform((v, f), [force]), v)
-    frames = list(pg.Scene((v, f), forces=[force]).frames(1, 4))
+    caught = r"^forces\[0\]: its deformation region \(center \(1e\+03, 0, 0\), radius 0.7\) catches no vertex"
+    with pytest.warns(pg.ProxygridWarning, match=caught):
+        assert np.array_equal(pg.deform((v, f), [force]), v)
+    with pytest.warns(pg.ProxygridWarning, match=caught):
+        frames = list(pg.Scene((v, f), forces=[force]).frames(1, 4))
     assert all(np.array_equal(fr.vertices, v) for fr in frames)
     assert all(fr.stats["solves"] == 0 for fr in frames)
     mesh = tmp_path / "sheet.obj"

@@ -11,7 +11,7 @@ import pytest
 
 import proxygrid as pg
 from proxygrid import budget
-from proxygrid.cli import main
+from proxygrid.cli.main import main
 from solver import footprint
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -24,7 +24,7 @@ FORCE = ["--center", "0,0,0", "--direction", "0,0,-1", "--magnitude", "100", "--
 CHILD = textwrap.dedent("""
     import json, resource, sys
     import proxygrid as pg
-    from proxygrid.cli import main
+    from proxygrid.cli.main import main
     mode, headroom, args = sys.argv[1], int(sys.argv[2]), json.loads(sys.argv[3])
     used = next(int(l.split()[1]) * 1024 for l in open("/proc/self/status") if l.startswith("VmSize:"))
     limit = used + headroom * 2**20
@@ -118,12 +118,12 @@ def test_the_factorization_checks_its_own_fill(monkeypatch):
 
 
 def test_a_memory_error_inside_the_solve_is_one_line(tmp_path, monkeypatch, capsys):
-    import proxygrid.solve
+    import proxygrid.pipeline.solve
 
     def boom(*args, **kwargs):
         raise MemoryError("Unable to allocate 6.71 GiB for an array with shape (30001, 30001) and data type float64")
 
-    monkeypatch.setattr(proxygrid.solve, "_static", boom)
+    monkeypatch.setattr(proxygrid.pipeline.solve, "_static", boom)
     out = tmp_path / "out"
     assert main(["deform", str(SHEET), *FORCE, "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
@@ -133,12 +133,12 @@ def test_a_memory_error_inside_the_solve_is_one_line(tmp_path, monkeypatch, caps
 
 
 def test_a_memory_error_anywhere_is_one_line(tmp_path, monkeypatch, capsys):
-    import proxygrid.mesh
+    import proxygrid.io.files
 
     def boom(*args, **kwargs):
         raise MemoryError()
 
-    monkeypatch.setattr(proxygrid.mesh, "save_mesh", boom)
+    monkeypatch.setattr(proxygrid.io.files, "save_mesh", boom)
     out = tmp_path / "out"
     assert main(["deform", str(SHEET), *FORCE, "--out", str(out)]) == 2
     assert capsys.readouterr().err.strip().splitlines() == ["proxygrid: error: out of memory: MemoryError"]

@@ -10,7 +10,7 @@ import pytest
 
 from _assets import write_quad_obj
 from proxygrid import load_mesh
-from proxygrid.cli import main
+from proxygrid.cli.main import main
 
 
 FLAGS = ["--center", "0,0,0", "--direction", "0,0,-1", "--magnitude", "50", "--force-radius", "0.3",
@@ -77,7 +77,7 @@ def test_pc2_equals_the_obj_frames_and_its_rest_mesh_is_the_input_numbering(runs
 
 
 def test_write_frames_from_python_usda_and_a_frame_between_equal_neighbours(tmp_path):
-    from proxygrid.frame_writers import write_frames
+    from proxygrid.io.frame_writers import write_frames
 
     mesh = load_mesh(write_quad_obj(tmp_path / "sheet.obj"))
     a, b = mesh.vertices, mesh.vertices + [0.0, 0.0, 0.5]
@@ -97,7 +97,7 @@ def test_a_usd_layer_that_does_not_save_is_one_error_and_leaves_nothing(tmp_path
     from pxr import Sdf
 
     from proxygrid import MeshError
-    from proxygrid.frame_writers import write_frames
+    from proxygrid.io.frame_writers import write_frames
 
     mesh = load_mesh(write_quad_obj(tmp_path / "sheet.obj"))
     monkeypatch.setattr(Sdf.Layer, "Save", lambda self, *args: False)

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from proxygrid import load_mesh
-from proxygrid.cli import main
+from proxygrid.cli.main import main
 from proxygrid.registry import DEFAULT_DT
 
 from _sheets import write_sheet
@@ -76,7 +76,7 @@ def test_help_is_fast_and_loads_no_mesh_or_render_library():
     code = textwrap.dedent("""
         import json, sys, time
         t = time.perf_counter()
-        from proxygrid.cli import main
+        from proxygrid.cli.main import main
         codes = [main(["--help"]), main(["run", "--help"]), main(["deform", "--help"]), main(["demo", "--help"])]
         heavy = sorted({m.split(".")[0] for m in sys.modules} & {"pyvista", "vtk", "vtkmodules", "trimesh", "tqdm"})
         print(json.dumps([codes, heavy, time.perf_counter() - t]), file=sys.stderr)
@@ -217,7 +217,7 @@ def test_a_failing_write_is_an_error_line_and_leaves_no_partial_file(tmp_path, s
     def full(fd):
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
-    monkeypatch.setattr("proxygrid._atomic.os.fsync", full)
+    monkeypatch.setattr("proxygrid.io.atomic.os.fsync", full)
     out = tmp_path / "out"
     assert main(["deform", str(sheet), *FORCE, "--out", str(out), "--quiet"]) == 2
     err = capsys.readouterr().err

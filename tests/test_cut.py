@@ -1,4 +1,4 @@
-"""The piece cut at the region's edge (proxygrid.cut) and what it gives the plate.
+"""The piece cut at the region's edge (proxygrid.pipeline.cut) and what it gives the plate.
 
 - the cut points lie on the sphere, the part inside lies in the ball, and its area is that of
   the polygon through the cut points (no gaps, no overlaps), in the faces' own winding;
@@ -14,9 +14,9 @@ import pytest
 import trimesh
 
 from benchmarks._common import random_sheet
-from proxygrid import Force, Material, deform
-from proxygrid.cut import split_patch
-from proxygrid.shapes import Shape, inside_any
+from proxygrid import Force, Material, ProxygridWarning, deform
+from proxygrid.pipeline.cut import split_patch
+from proxygrid.pipeline.shapes import Shape, inside_any
 
 
 def _sheet_piece(V, F, c, R):
@@ -99,8 +99,9 @@ def test_a_hole_inside_the_sphere_clamps_where_the_surface_ends(projection):
     peak = exact.max()
     errors = []
     for res in (33, 65, 129):
-        force = Force([0.0, 0.0, 0.0], [0, 0, -1], 1.0, 1.5 * R, R)
-        out = deform((V, F), [force], Material(b=1.0, c=2.0, d=1.0), resolution=res, projection=projection)
+        force = Force([0.0, 0.0, 0.0], [0, 0, -1], 1.0, 1.5 * R, R)  # the load over the whole annulus
+        with pytest.warns(ProxygridWarning, match=r"^forces\[0\]: its force radius 1.5 exceeds its deformation"):
+            out = deform((V, F), [force], Material(b=1.0, c=2.0, d=1.0), resolution=res, projection=projection)
         w = -(out - V)[:, 2]
         rv = np.linalg.norm(V[:, :2], axis=1)
         inside = rv < R
@@ -125,8 +126,8 @@ def test_the_part_inside_counts_its_pieces_as_the_cut_faces_do():
     # the count from the piece's own adjacency (`cut._inside_pieces`) equals the count of the cut
     # faces' pieces, on two lobes joined only outside the sphere and on spheres over a bunny
     from benchmarks._common import bunny
-    from proxygrid.cut import _inside_pieces
-    from proxygrid.select import PreparedMesh, select_pieces, vertices_in_shapes
+    from proxygrid.pipeline.cut import _inside_pieces
+    from proxygrid.pipeline.select import PreparedMesh, select_pieces, vertices_in_shapes
     from proxygrid.topology import face_adjacency, n_pieces
 
     cases = []

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from proxygrid import Force, Material, MeshError, ProxygridError, deform
+from proxygrid import Force, Material, MeshError, ProxygridError, ProxygridWarning, deform
 from proxygrid.deform import DeformReport
 
 from benchmarks._common import lattice, random_sheet
@@ -97,7 +97,8 @@ def test_flat_sphere_region_peak_approaches_the_clamped_circular_plate():
     errors = []
     for res in (17, 33, 65):
         force = Force([0, 0, 0], [0, 0, 1], p, 2 * a, a)
-        out = deform((V, F), [force], Material(), resolution=res, projection="planar")
+        with pytest.warns(ProxygridWarning, match=r"^forces\[0\]: its force radius 2 exceeds its deformation radius 1"):
+            out = deform((V, F), [force], Material(), resolution=res, projection="planar")
         errors.append(abs(out[:, 2].max() / exact - 1))
     print("flat disc, peak relative error by resolution 17, 33, 65:", errors)
     assert errors[0] > errors[1] > errors[2]
@@ -134,8 +135,9 @@ def test_box_region_converges_at_second_order_on_an_irregular_sheet():
     V, F = random_sheet(6000, 1.6, seed=4)
     force = Force([0.0, 0.0, 0.0], [0, 0, -1], 1.0, 2.0, 1.0)
     fine_V, fine_F = lattice(1 / 128, 1.2)
-    ref = deform((fine_V, fine_F), [force], resolution=257, projection="planar", region="box",
-                 u_axis=[1, 0, 0]) - fine_V
+    with pytest.warns(ProxygridWarning, match=r"^forces\[0\]: its force radius 2 exceeds its deformation radius 1"):
+        ref = deform((fine_V, fine_F), [force], resolution=257, projection="planar", region="box",
+                     u_axis=[1, 0, 0]) - fine_V
     # the reference on the fine lattice, sampled at the irregular vertices by bilinear lookup
     from scipy.interpolate import RegularGridInterpolator
     k = int(round(1.2 * 128))
@@ -145,8 +147,9 @@ def test_box_region_converges_at_second_order_on_an_irregular_sheet():
     want = interp(V[inside, :2])
     errors = []
     for res in (17, 33, 65):
-        got = deform((V, F), [force], resolution=res, projection="planar", region="box",
-                     u_axis=[1, 0, 0]) - V
+        with pytest.warns(ProxygridWarning, match=r"^forces\[0\]: its force radius 2 exceeds its deformation radius 1"):
+            got = deform((V, F), [force], resolution=res, projection="planar", region="box",
+                         u_axis=[1, 0, 0]) - V
         errors.append(np.abs(got[inside, 2] - want).max() / np.abs(want).max())
     orders = np.log2(np.array(errors[:-1]) / errors[1:])
     print("box on an irregular sheet: errors", errors, "orders", orders)
@@ -155,7 +158,8 @@ def test_box_region_converges_at_second_order_on_an_irregular_sheet():
 
 def test_force_that_catches_no_vertex_leaves_the_mesh_unchanged():
     V, F = lattice(0.1, 1.0)
-    out = deform((V, F), [Force([10, 10, 10], [0, 0, 1], 1.0, 0.5, 1.0)])
+    with pytest.warns(ProxygridWarning, match=r"^forces\[0\]: its deformation region .* catches no vertex"):
+        out = deform((V, F), [Force([10, 10, 10], [0, 0, 1], 1.0, 0.5, 1.0)])
     assert np.array_equal(out, V)
 
 

@@ -8,9 +8,11 @@ import pytest
 from proxygrid import Force, deform, load_mesh
 from proxygrid.deform import DeformReport
 
+from _reported import warned_as_reported
+
 MESHES = Path(__file__).resolve().parents[1] / ".." / "shared" / "meshes"
 # All four meshes; the teapot's regions include tubes cut across their open rims (annuli whose
-# inner loops the map may shrink below a grid cell: held by the nearest node, proxygrid.grid).
+# inner loops the map may shrink below a grid cell: held by the nearest node, proxygrid.pipeline.grid).
 NAMES = ["stanford-bunny", "spot", "suzanne", "teapot"]
 POSITIONS = 20
 #: The staircase edge of DESIGN.md's active-node rule leaves an O(h^2) step where the region ends;
@@ -46,7 +48,8 @@ def test_locality_cracks_seams_and_flips(mesh):
     for force in random_forces(mesh, seed=7):
         s = force.at(1)
         report = DeformReport()
-        out = deform(mesh, [force], resolution=RESOLUTION, report=report)
+        with warned_as_reported(report):
+            out = deform(mesh, [force], resolution=RESOLUTION, report=report)
         d_loaded = out - mesh.vertices
         # every copy of a seam vertex moves identically
         dw = np.zeros_like(W)

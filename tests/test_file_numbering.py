@@ -9,7 +9,7 @@ import pytest
 
 from _assets import lines_of, write_quad_obj, write_quad_ply
 from proxygrid import Force, Material, Scene, load_mesh
-from proxygrid.cli import main
+from proxygrid.cli.main import main
 
 SHARED = Path("..") / "shared" / "meshes"
 FRAMES = (1, 5)

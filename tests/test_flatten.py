@@ -1,4 +1,4 @@
-"""Tests for proxygrid.flatten: orientation, the dispatcher and its fallbacks, placement, folds."""
+"""Tests for proxygrid.pipeline.flatten: orientation, the dispatcher and its fallbacks, placement, folds."""
 
 import ast
 import importlib
@@ -20,25 +20,17 @@ from _flatten_meshes import (
 )
 from scipy.spatial.distance import pdist
 
-import proxygrid.flatten as fl_mod
+import proxygrid.pipeline.flatten as fl_mod
 from proxygrid._errors import ProxygridError
-from proxygrid.flatten import (
-    FLIP_TOL,
-    Flattening,
-    flatten,
-    flipped_faces,
-    lscm,
-    orient_faces,
-    planar,
-)
+from proxygrid.pipeline.flatten import FLIP_TOL, Flattening, flatten, flipped_faces, lscm, orient_faces, planar
 from proxygrid.registry import PROJECTIONS, flatten_order
 
 # the submodules by name: the package's `lscm` and `planar` are the functions of the same name
-lscm_mod = importlib.import_module("proxygrid.flatten.lscm")
-planar_mod = importlib.import_module("proxygrid.flatten.planar")
-mean_value_mod = importlib.import_module("proxygrid.flatten.mean_value")
-geometry_mod = importlib.import_module("proxygrid.flatten.geometry")
-boundary_first_mod = importlib.import_module("proxygrid.flatten.boundary_first")
+lscm_mod = importlib.import_module("proxygrid.pipeline.flatten.lscm")
+planar_mod = importlib.import_module("proxygrid.pipeline.flatten.planar")
+mean_value_mod = importlib.import_module("proxygrid.pipeline.flatten.mean_value")
+geometry_mod = importlib.import_module("proxygrid.pipeline.flatten.geometry")
+boundary_first_mod = importlib.import_module("proxygrid.pipeline.flatten.boundary_first")
 
 
 # --------------------------------------------------------------------------- orient_faces

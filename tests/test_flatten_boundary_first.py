@@ -1,4 +1,4 @@
-"""Tests for proxygrid.flatten.boundary_first: the boundary-first map against its defining property,
+"""Tests for proxygrid.pipeline.flatten.boundary_first: the boundary-first map against its defining property,
 a zero log scale factor where lengths are kept (on the border, or where the surface leaves the
 spheres), and its hand-over to the LSCM where it does not apply."""
 
@@ -9,12 +9,12 @@ import pytest
 from _flatten_meshes import _area3, _signed_areas, sphere_cap
 
 from proxygrid._errors import ProxygridError
-from proxygrid.flatten import flatten
+from proxygrid.pipeline.flatten import flatten
 from proxygrid.topology import border_halfedges
 
-bff_mod = importlib.import_module("proxygrid.flatten.boundary_first")
-lscm_mod = importlib.import_module("proxygrid.flatten.lscm")
-geometry_mod = importlib.import_module("proxygrid.flatten.geometry")
+bff_mod = importlib.import_module("proxygrid.pipeline.flatten.boundary_first")
+lscm_mod = importlib.import_module("proxygrid.pipeline.flatten.lscm")
+geometry_mod = importlib.import_module("proxygrid.pipeline.flatten.geometry")
 
 R = 2.0  # the caps' sphere
 APEX = np.array([0.0, 0.0, R])

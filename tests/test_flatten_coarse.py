@@ -1,4 +1,4 @@
-"""The conformal map at the grid's scale (issue 16, `proxygrid.flatten.coarse`): on a mesh much finer
+"""The conformal map at the grid's scale (issue 16, `proxygrid.pipeline.flatten.coarse`): on a mesh much finer
 than the grid the LSCM is solved over maps bilinear on a lattice of the grid's scale, with the fine
 mesh's own energy; the full LSCM wherever no one-to-one provisional map exists."""
 
@@ -10,10 +10,10 @@ import pytest
 import proxygrid as pg
 from proxygrid._errors import ProxygridError
 from proxygrid._tolerances import COARSE_CONE, COARSE_EDGES, COARSE_LATTICE
-from proxygrid.flatten import coarse, flatten
-from proxygrid.flatten.geometry import flipped, patch_geometry, signed_areas
+from proxygrid.pipeline.flatten import coarse, flatten
+from proxygrid.pipeline.flatten.geometry import flipped, patch_geometry, signed_areas
 
-lscm_mod = importlib.import_module("proxygrid.flatten.lscm")
+lscm_mod = importlib.import_module("proxygrid.pipeline.flatten.lscm")
 
 
 def jittered_sheet(n, seed=0, jitter=0.15):

@@ -1,4 +1,4 @@
-"""Tests for proxygrid.flatten.lscm: the least-squares conformal map, and libigl's as a reference."""
+"""Tests for proxygrid.pipeline.flatten.lscm: the least-squares conformal map, and libigl's as a reference."""
 
 import importlib
 from pathlib import Path
@@ -10,10 +10,10 @@ from _flatten_meshes import _area3, _signed_areas, _singular_ratio, flat_sheet, 
 from scipy.sparse import csgraph
 from scipy.spatial.distance import pdist
 
-from proxygrid.flatten import flatten, lscm
+from proxygrid.pipeline.flatten import flatten, lscm
 
-lscm_mod = importlib.import_module("proxygrid.flatten.lscm")
-geometry_mod = importlib.import_module("proxygrid.flatten.geometry")
+lscm_mod = importlib.import_module("proxygrid.pipeline.flatten.lscm")
+geometry_mod = importlib.import_module("proxygrid.pipeline.flatten.geometry")
 MESHES = Path(__file__).resolve().parents[1] / ".." / "shared" / "meshes"
 
 

@@ -1,14 +1,14 @@
-"""Tests for proxygrid.flatten.mean_value: the last-resort flattening that cannot fold."""
+"""Tests for proxygrid.pipeline.flatten.mean_value: the last-resort flattening that cannot fold."""
 
 import importlib
 
 import numpy as np
 from scipy.spatial import Delaunay
 
-from proxygrid.flatten.mean_value import mean_value_embedding, mean_value_uv
+from proxygrid.pipeline.flatten.mean_value import mean_value_embedding, mean_value_uv
 from proxygrid.topology import border_halfedges, border_loops, cycle_order
 
-geometry_mod = importlib.import_module("proxygrid.flatten.geometry")
+geometry_mod = importlib.import_module("proxygrid.pipeline.flatten.geometry")
 
 
 def test_cycle_order_by_pointer_jumping():

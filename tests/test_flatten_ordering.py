@@ -1,4 +1,4 @@
-"""The nested-dissection order of the flattening's large systems (proxygrid/flatten/ordering.py,
+"""The nested-dissection order of the flattening's large systems (proxygrid/pipeline/flatten/ordering.py,
 issue 16): a permutation, less fill than COLAMD on a mesh's pattern, and the same map."""
 
 import importlib
@@ -7,9 +7,9 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
-from proxygrid.flatten.ordering import nested_dissection
+from proxygrid.pipeline.flatten.ordering import nested_dissection
 
-lscm_mod = importlib.import_module("proxygrid.flatten.lscm")
+lscm_mod = importlib.import_module("proxygrid.pipeline.flatten.lscm")
 
 
 def _wavy(n):

@@ -1,4 +1,4 @@
-"""Tests for proxygrid.flatten.place: the closest point, the Jacobians and the turn to the u axis."""
+"""Tests for proxygrid.pipeline.flatten.place: the closest point, the Jacobians and the turn to the u axis."""
 
 import importlib
 
@@ -8,8 +8,8 @@ from _flatten_meshes import _jittered, sphere_cap
 
 from proxygrid._errors import ProxygridError
 
-place_mod = importlib.import_module("proxygrid.flatten.place")
-geometry_mod = importlib.import_module("proxygrid.flatten.geometry")
+place_mod = importlib.import_module("proxygrid.pipeline.flatten.place")
+geometry_mod = importlib.import_module("proxygrid.pipeline.flatten.geometry")
 
 
 def test_closest_point_matches_trimesh():

@@ -1,4 +1,4 @@
-"""Tests for proxygrid.flatten.planar: the projection on the fitted plane."""
+"""Tests for proxygrid.pipeline.flatten.planar: the projection on the fitted plane."""
 
 import importlib
 
@@ -7,10 +7,10 @@ from _flatten_meshes import _area3, _signed_areas, flat_sheet, sphere_cap
 from _sheets import sheet
 from scipy.spatial.distance import pdist
 
-from proxygrid.flatten import planar
+from proxygrid.pipeline.flatten import planar
 
-planar_mod = importlib.import_module("proxygrid.flatten.planar")
-geometry_mod = importlib.import_module("proxygrid.flatten.geometry")
+planar_mod = importlib.import_module("proxygrid.pipeline.flatten.planar")
+geometry_mod = importlib.import_module("proxygrid.pipeline.flatten.geometry")
 
 
 def test_planar_projects_onto_fitted_plane():

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import proxygrid as pg
-from proxygrid import weld
-from proxygrid.select import prepared
+from proxygrid.io import weld
+from proxygrid.pipeline.select import prepared
 
 
 def _grid_sheet(n=12):

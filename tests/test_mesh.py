@@ -1,4 +1,4 @@
-"""Tests of proxygrid.mesh: loading the real meshes, welding, round trips, bad input, safe writes."""
+"""Tests of proxygrid.io.mesh: loading the real meshes, welding, round trips, bad input, safe writes."""
 
 from __future__ import annotations
 
@@ -14,7 +14,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from proxygrid._errors import MeshError
-from proxygrid.mesh import Mesh, load_mesh, save_mesh
+from proxygrid.io.mesh import Mesh
+from proxygrid.io.files import load_mesh, save_mesh
 
 ROOT = Path(__file__).resolve().parents[1]
 MESHES = ROOT / ".." / "shared" / "meshes"
@@ -410,7 +411,7 @@ def test_pyvista_input_is_triangulated():
 
 def test_import_loads_neither_pyvista_nor_vtk():
     code = (
-        "import sys, proxygrid.mesh\n"
+        "import sys, proxygrid.io.mesh\n"
         "heavy = sorted(m for m in sys.modules if m.split('.')[0] in "
         "('pyvista', 'vtk', 'vtkmodules'))\n"
         "print(heavy)\n"
@@ -593,8 +594,8 @@ def test_save_bad_vertices(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.parametrize(("suffix", "writer"), [(".ply", "proxygrid.ply.write_ply"),
-                                                (".obj", "proxygrid.obj.write_obj")])
+@pytest.mark.parametrize(("suffix", "writer"), [(".ply", "proxygrid.io.ply.write_ply"),
+                                                (".obj", "proxygrid.io.obj.write_obj")])
 def test_failed_write_leaves_no_temp_file(tmp_path, monkeypatch, suffix, writer):
     mesh = real("suzanne.obj")
     target = tmp_path / f"out{suffix}"

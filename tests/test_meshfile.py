@@ -1,9 +1,9 @@
-"""Tests of proxygrid._meshfile: tokens, numbers in one pass, corner splitting, triangulation, exact text."""
+"""Tests of proxygrid.io._meshfile: tokens, numbers in one pass, corner splitting, triangulation, exact text."""
 
 import numpy as np
 import pytest
 
-from proxygrid._meshfile import NotANumber, numbers, split_corners, text_rows, tokenize, triangulate
+from proxygrid.io._meshfile import NotANumber, numbers, split_corners, text_rows, tokenize, triangulate
 
 
 def test_tokens_and_their_lines():

@@ -1,4 +1,4 @@
-"""Tests of proxygrid.obj: the OBJ reader gives exactly what trimesh gave, reads what the format
+"""Tests of proxygrid.io.obj: the OBJ reader gives exactly what trimesh gave, reads what the format
 allows (negative indices, comments, continuations, polygons), names the line of bad input, and the
 writer is exact."""
 
@@ -10,8 +10,8 @@ import pytest
 from _trimesh_reference import assert_same_as_trimesh
 
 from proxygrid._errors import MeshError
-from proxygrid.mesh import Mesh
-from proxygrid.obj import read_obj, write_obj
+from proxygrid.io.mesh import Mesh
+from proxygrid.io.obj import read_obj, write_obj
 
 MESHES = Path(__file__).resolve().parents[1] / ".." / "shared" / "meshes"
 

@@ -1,4 +1,4 @@
-"""A moving force's padded flattening (proxygrid/padded.py, issue 16): made once, reused while the
+"""A moving force's padded flattening (proxygrid/pipeline/padded.py, issue 16): made once, reused while the
 region stays inside it, exact on a flat piece, and the motion it gives agrees with flattening every
 frame's region itself."""
 
@@ -7,10 +7,10 @@ import pytest
 import trimesh
 
 import proxygrid as pg
-from proxygrid import padded
-from proxygrid.cut import cut_piece
-from proxygrid.flatten.piece import flatten_piece
-from proxygrid.select import prepared, select
+from proxygrid.pipeline import padded
+from proxygrid.pipeline.cut import cut_piece
+from proxygrid.pipeline.flatten.piece import flatten_piece
+from proxygrid.pipeline.select import prepared, select
 
 
 def _sphere():

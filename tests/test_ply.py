@@ -1,4 +1,4 @@
-"""Tests of proxygrid.ply: the PLY reader gives exactly what trimesh gave in ASCII and in binary of
+"""Tests of proxygrid.io.ply: the PLY reader gives exactly what trimesh gave in ASCII and in binary of
 either byte order, keeps the stored vertex order and types, splits per-corner texcoords, reports data
 that does not match the header, and the writer is exact."""
 
@@ -9,8 +9,8 @@ import pytest
 from _trimesh_reference import assert_same_as_trimesh
 
 from proxygrid._errors import MeshError
-from proxygrid.mesh import Mesh
-from proxygrid.ply import read_ply, write_ply
+from proxygrid.io.mesh import Mesh
+from proxygrid.io.ply import read_ply, write_ply
 
 RNG = np.random.default_rng(7)
 V = RNG.random((9, 3))

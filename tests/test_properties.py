@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import transfer
-from proxygrid.select import PreparedMesh, Sphere, select_pieces, vertices_in_spheres
+from proxygrid.pipeline.select import PreparedMesh, Sphere, select_pieces, vertices_in_spheres
 from solver import Coefficients, Stepper, assemble, static_solve
 
 EXAMPLES = 40

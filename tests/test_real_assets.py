@@ -59,7 +59,7 @@ def test_pieces_and_layers_move_as_one_surface(case, meshes):
 
 def _outside_of(points, vertices, faces):
     """Signed distance of points from the closed surface (positive outside), by the closest point."""
-    from proxygrid.closest import closest_on_surface
+    from proxygrid.pipeline.closest import closest_on_surface
 
     near = closest_on_surface(points, vertices, faces)
     p = vertices[faces[near.face]]
@@ -84,7 +84,7 @@ def test_the_strap_moves_with_the_body_not_through_it(meshes):
 
 def test_a_scene_carries_followers_in_time(meshes):
     """The eyes ride with the skin frame by frame; the warning comes once per condition."""
-    from proxygrid.closest import closest_on_surface
+    from proxygrid.pipeline.closest import closest_on_surface
 
     (v, f), pokes = meshes["sphere_with_eyes"]
     poke = pokes[0]
@@ -111,7 +111,7 @@ def test_a_scene_carries_followers_in_time(meshes):
 def test_a_fold_under_every_map_is_split_and_solved(monkeypatch, meshes):
     """A patch that folds under every map (here: made to, for the whole patch) is split where it turns
     over; the base is solved and the flap follows it, and the vertex under the force moves."""
-    from proxygrid import pipeline
+    from proxygrid.pipeline import run as pipeline
     from proxygrid._errors import FoldError
 
     real = pipeline.flatten_piece
@@ -212,7 +212,7 @@ def test_a_cloud_of_chips_on_a_sheet_rides_with_it_and_warns_once():
     c = checks(mesh[0], mesh[1], poke, d)
     assert c.crack < 1 and c.flips == 0 and c.outside == 0.0, c
     # every chip moves as the sheet under its center
-    from proxygrid.closest import closest_on_surface
+    from proxygrid.pipeline.closest import closest_on_surface
 
     near = closest_on_surface(np.column_stack([spots, np.zeros(60)]), v, f)
     under = np.einsum("ij,ijk->ik", near.bary, d[f[near.face]])

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from proxygrid import Force, Material, ProxygridError, Scene
-from proxygrid.render_options import RenderOptions
+from proxygrid.render.options import RenderOptions
 
-render = pytest.importorskip("proxygrid.render")
+render = pytest.importorskip("proxygrid.render.frames")
 PIL = pytest.importorskip("PIL.Image")
 
 W, H = 320, 240
@@ -49,6 +49,11 @@ def pushed(magnitude=60.0):
 
 def image(path):
     return np.asarray(PIL.open(path).convert("RGB")).astype(int)
+
+
+def size_of(path):
+    with PIL.open(path) as picture:
+        return picture.size
 
 
 def project(point, camera=CAMERA, size=(W, H), view_angle=30.0):
@@ -246,8 +251,8 @@ def test_a_line_force_arrow_stands_at_the_segment_midpoint(tmp_path):
 
 def test_radial_arrows_stand_on_the_normal_out_for_a_push_in_for_a_suck():
     import trimesh
-    from proxygrid.render_overlays import Surface, radial_spots
-    from proxygrid.select import prepared
+    from proxygrid.render.overlays import Surface, radial_spots
+    from proxygrid.pipeline.select import prepared
 
     ball = trimesh.creation.icosphere(subdivisions=3)
     s = Scene((np.asarray(ball.vertices), np.asarray(ball.faces)), forces=[])
@@ -313,12 +318,12 @@ def test_importing_render_loads_no_render_library_and_changes_nothing(tmp_path):
         import json, os, sys
         import numpy as np
         before = dict(os.environ)
-        import proxygrid.render
+        import proxygrid.render.frames
         heavy = sorted({{m.split(".")[0] for m in sys.modules}} & {{"pyvista", "vtk", "vtkmodules", "imageio"}})
         from proxygrid import Scene
-        from proxygrid.render_options import RenderOptions
+        from proxygrid.render.options import RenderOptions
         v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], dtype=float)
-        summary = proxygrid.render.render_frames(Scene((v, np.array([[0, 1, 2]])), forces=[]), {str(tmp_path)!r},
+        summary = proxygrid.render.frames.render_frames(Scene((v, np.array([[0, 1, 2]])), forces=[]), {str(tmp_path)!r},
                                                  first=1, last=1, options=RenderOptions(size=(32, 24)))
         import pyvista
         print(json.dumps([heavy, dict(os.environ) == before, pyvista.OFF_SCREEN, summary.rendered]))
@@ -372,7 +377,7 @@ def test_cli_render_and_movie_end_to_end(tmp_path):
     names = sorted(p.name for p in out.iterdir())
     assert names == sorted([f"sheet.000{k}.obj" for k in range(1, 7)] + [f"sheet.000{k}.png" for k in range(1, 7)]
                            + ["sheet.run.json"])
-    assert PIL.open(out / "sheet.0003.png").size == (160, 120)  # the file's [render] size
+    assert size_of(out / "sheet.0003.png") == (160, 120)  # the file's [render] size
     assert tuple(image(out / "sheet.0001.png")[-1, 0]) == (0x20, 0x30, 0x40)  # and background
     with PIL.open(movie) as gif:
         assert gif.n_frames == 6
@@ -386,7 +391,7 @@ def test_cli_render_and_movie_end_to_end(tmp_path):
 
 
 def test_cli_render_checks_existing_images_first_and_bad_flags(tmp_path, capsys):
-    from proxygrid.cli import main
+    from proxygrid.cli.main import main
 
     scene = write_scene(tmp_path)
     out = tmp_path / "out"
@@ -414,7 +419,7 @@ def test_cli_movie_without_imageio_is_one_line_telling_how_to_install(tmp_path):
     code = textwrap.dedent(f"""
         import sys
         sys.modules["imageio"] = None  # as if the movie extra were not installed
-        from proxygrid.cli import main
+        from proxygrid.cli.main import main
         sys.exit(main(["run", {str(scene)!r}, "--out", {str(tmp_path / "out")!r}, "--movie", "m.gif"]))
     """)
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=tmp_path)
@@ -429,7 +434,7 @@ def test_commands_without_rendering_load_no_render_library(tmp_path):
     scene = write_scene(tmp_path)
     code = textwrap.dedent(f"""
         import sys
-        from proxygrid.cli import main
+        from proxygrid.cli.main import main
         assert main(["--help"]) == 0 and main(["run", "--help"]) == 0
         assert main(["run", {str(scene)!r}, "--out", {str(tmp_path / "out")!r}, "--quiet"]) == 0
         heavy = sorted({{m.split(".")[0] for m in sys.modules}} & {{"pyvista", "vtk", "vtkmodules", "imageio"}})
@@ -442,7 +447,7 @@ def test_commands_without_rendering_load_no_render_library(tmp_path):
 
 
 def test_cli_deform_static_renders_one_image_with_an_explicit_camera(tmp_path):
-    from proxygrid.cli import main
+    from proxygrid.cli.main import main
 
     write_scene(tmp_path)
     out = tmp_path / "out"
@@ -451,7 +456,7 @@ def test_cli_deform_static_renders_one_image_with_an_explicit_camera(tmp_path):
             "--render", "--size", "96x64", "--camera", "-0.5,-2,3:0,0,0:0,0,1", "--sphere-style", "translucent"]
     assert main(args) == 0
     assert sorted(p.name for p in out.iterdir()) == ["sheet.run.json", "sheet.static.obj", "sheet.static.png"]
-    assert PIL.open(out / "sheet.static.png").size == (96, 64)
+    assert size_of(out / "sheet.static.png") == (96, 64)
     assert main([*args[:-8], "--frames", "1:2", "--movie", str(tmp_path / "m.mp4"), "--overwrite"]) == 0
     assert (tmp_path / "m.mp4").stat().st_size > 0
     assert main([*args[:-8], "--movie", str(tmp_path / "m.gif"), "--overwrite"]) == 2  # one image, no movie

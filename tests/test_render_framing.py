@@ -8,11 +8,11 @@ import pytest
 import trimesh
 
 import proxygrid as pg
-from proxygrid.cli import main
-from proxygrid.render_options import RenderOptions
-from proxygrid.scene import Frame
+from proxygrid.cli.main import main
+from proxygrid.render.options import RenderOptions
+from proxygrid.scene.scene import Frame
 
-render = pytest.importorskip("proxygrid.render")
+render = pytest.importorskip("proxygrid.render.frames")
 PIL = pytest.importorskip("PIL.Image")
 
 W, H = 480, 360
@@ -160,7 +160,7 @@ def test_a_dent_of_a_fifth_of_the_radius_shows_with_no_color_map(tmp_path):
 
 
 def test_the_up_axis_and_the_turned_named_views():
-    from proxygrid.render_camera import model_up, up_rotation
+    from proxygrid.render.camera import model_up, up_rotation
 
     # the common test models are y up: spot is about as deep along z as tall, the teapot 1.27 times
     for name in ("spot", "teapot", "suzanne", "stanford-bunny"):
@@ -179,7 +179,7 @@ def test_the_up_axis_and_the_turned_named_views():
 
 
 def test_the_auto_camera_moves_to_a_view_from_which_the_force_is_not_hidden():
-    from proxygrid.render_camera import camera_position, occluded, view_candidates
+    from proxygrid.render.camera import camera_position, occluded, view_candidates
 
     target = np.array([[0.0, 0.0, 0.0]])
     push = [np.array([-1.0, 0.0, 0.0])]  # pushed along -x: the camera's first choice is on +x
@@ -211,8 +211,8 @@ def test_the_render_benchmark_runs(capsys):
 
 
 def test_the_scene_file_and_the_flags_set_the_up_axis_the_view_and_the_color(tmp_path):
-    from proxygrid.cli_render import glue_axis_values
-    from proxygrid.scenefile import read_scene_file
+    from proxygrid.cli.render import glue_axis_values
+    from proxygrid.scene.scenefile import read_scene_file
 
     (tmp_path / "m.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
 

@@ -9,7 +9,7 @@ import sys
 import pytest
 
 from _assets import write_quad_obj
-from proxygrid.cli import main
+from proxygrid.cli.main import main
 
 FLAGS = ["--center", "0,0,0", "--direction", "0,0,-1", "--magnitude", "50", "--force-radius", "0.3",
          "--deform-radius", "0.7", "--resolution", "9"]
@@ -97,7 +97,7 @@ def test_a_piped_run_of_40_frames_prints_progress_lines_and_none_when_quiet(tmp_
 
 
 def test_progress_lines_come_at_most_once_a_second():
-    from proxygrid.cli_report import ProgressLines
+    from proxygrid.cli.report import ProgressLines
 
     clock = iter([0.0] + [0.3 * k for k in range(1, 41)])
     said = []

@@ -5,7 +5,7 @@ import pytest
 
 import proxygrid as pg
 from proxygrid import Force, Material, Scene, SceneError, deform
-from proxygrid.scene import SKIP_REST, SKIP_SETTLED, SKIP_START
+from proxygrid.scene.scene import SKIP_REST, SKIP_SETTLED, SKIP_START
 
 from _sheets import sheet
 

@@ -11,7 +11,7 @@ import numpy as np
 import trimesh
 
 import proxygrid as pg
-from proxygrid import grid as proxy_mod
+from proxygrid.pipeline import grid as proxy_mod
 
 R = 0.2
 FRAMES = 40

@@ -16,8 +16,8 @@ import pytest
 from distributed import Client, LocalCluster
 
 import proxygrid as pg
-from proxygrid.cli import main
-from proxygrid.sweep_cases import apply, cases, check_keys, parse_set, parse_values, sweep_table
+from proxygrid.cli.main import main
+from proxygrid.farm.cases import apply, cases, check_keys, parse_set, parse_values, sweep_table
 
 from _sheets import write_sheet
 

@@ -92,7 +92,7 @@ def test_face_centroids_are_the_mean_of_the_corners_to_the_bit():
 
 
 def test_signed_areas_by_coordinate_are_the_same_bits():
-    from proxygrid.flatten.geometry import signed_areas
+    from proxygrid.pipeline.flatten.geometry import signed_areas
 
     rng = np.random.default_rng(8)
     uv = rng.normal(size=(300, 2))
@@ -106,7 +106,7 @@ def test_orient_fast_path_and_the_border_read_off_the_adjacency():
     """A consistently wound patch is returned as it is, with its adjacency; the patch's border read
     off that adjacency is `border_edges`' exactly, holes included; a patch with a face wound the
     other way is re-wound and carries no adjacency."""
-    from proxygrid.flatten.geometry import patch_geometry
+    from proxygrid.pipeline.flatten.geometry import patch_geometry
     from proxygrid.topology import border_edges, orient
 
     n = 9

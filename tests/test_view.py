@@ -16,7 +16,8 @@ import pytest
 import trimesh
 
 import proxygrid as pg
-from proxygrid.cli import main
+from proxygrid.cli.main import main
+from proxygrid.scene.scenefile import read_scene_file
 
 pytest.importorskip("pyvista")
 ROOT = Path(__file__).resolve().parents[1]
@@ -45,7 +46,7 @@ def run_frames(scene_file, out):
 
 
 def test_a_pick_at_the_pixel_of_a_surface_point_returns_it_and_a_saved_scene_runs(tmp_path, ball, capsys):
-    from proxygrid.view import Viewer
+    from proxygrid.render.view import Viewer
 
     path, vertices, edge = ball
     viewer = Viewer(path, size=SIZE, off_screen=True)
@@ -66,7 +67,7 @@ def test_a_pick_at_the_pixel_of_a_surface_point_returns_it_and_a_saved_scene_run
     assert "proxygrid view: picked center" in printed and "[[force]]" in printed
     block = printed[printed.index("[[force]]"):]
     assert block.strip() in saved.read_text()  # the printed block is the one saved
-    spec = pg.scenefile.read_scene_file(saved)
+    spec = read_scene_file(saved)
     assert np.allclose(spec.forces[0].center, force, atol=1e-5)
     result = run_frames(saved, tmp_path / "frames")
     assert result.returncode == 0, result.stderr
@@ -75,7 +76,7 @@ def test_a_pick_at_the_pixel_of_a_surface_point_returns_it_and_a_saved_scene_run
 
 
 def test_moving_the_force_of_a_scene_file_keeps_its_settings(tmp_path, ball, capsys):
-    from proxygrid.view import Viewer
+    from proxygrid.render.view import Viewer
 
     path, vertices, edge = ball
     scene = tmp_path / "scene.toml"
@@ -105,7 +106,7 @@ def test_moving_the_force_of_a_scene_file_keeps_its_settings(tmp_path, ball, cap
             viewer.save(scene)
     finally:
         viewer.plotter.close()
-    spec = pg.scenefile.read_scene_file(saved)
+    spec = read_scene_file(saved)
     assert len(spec.forces) == 1 and np.linalg.norm(np.asarray(spec.forces[0].center) - target) < 0.1 * edge
     force = spec.forces[0]
     assert [force.at(k).magnitude for k in (1, 2.5, 4, 9)] == [0.0, 150.0, 300.0, 300.0]  # its keyframes kept
@@ -174,8 +175,8 @@ def xvfb():
 WINDOW_SCRIPT = """
 import json, sys, time
 import numpy as np
-import proxygrid.view as view
-from proxygrid.cli import main
+import proxygrid.render.view as view
+from proxygrid.cli.main import main
 
 def scripted_show(self):
     self.open()
@@ -228,7 +229,7 @@ def test_the_window_opens_shows_the_mesh_and_a_click_places_a_force(tmp_path, ba
     assert np.linalg.norm(np.subtract(got["point"], got["target"])) < 0.1 * edge
     assert got["forces"] == 1 and "proxygrid view: picked center" in result.stdout
     assert got["stepped"] == got["first"] + 1 and got["played"] > got["stepped"]  # the keys and the timer
-    spec = pg.scenefile.read_scene_file(saved)  # written on close
+    spec = read_scene_file(saved)  # written on close
     assert np.linalg.norm(np.asarray(spec.forces[0].center) - got["target"]) < 0.1 * edge
     run = run_frames(saved, tmp_path / "frames")
     assert run.returncode == 0, run.stderr

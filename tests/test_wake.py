@@ -1,14 +1,14 @@
-"""A moving force's wake (proxygrid/wake.py, issue 16): its older regions merged into capsules that
+"""A moving force's wake (proxygrid/pipeline/wake.py, issue 16): its older regions merged into capsules that
 hold them, trimmed to the motion they still hold, so its size does not grow with the frames run."""
 
 import numpy as np
 import trimesh
 
 import proxygrid as pg
-from proxygrid import wake as wake_mod
+from proxygrid.pipeline import wake as wake_mod
 from proxygrid.model import ForceState
-from proxygrid.select import shape_of
-from proxygrid.shapes import inside_any
+from proxygrid.pipeline.select import shape_of
+from proxygrid.pipeline.shapes import inside_any
 
 
 def _state(center, radius, end=None, kind="sphere"):

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._tolerances import SPHERE_EDGE_TOL
-from ..shapes import Shape
+from ..pipeline.shapes import Shape
 
 
 def shape(state, scale: float = 1.0) -> Shape:

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..shapes import Shape, distance_to_segment
+from ..pipeline.shapes import Shape, distance_to_segment
 from .point import within
 
 
