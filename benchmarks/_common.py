@@ -21,7 +21,7 @@ BUNNY = MESHES / "stanford-bunny.obj"
 class StudyResult:
     """One study's outcome: its tables (rows of plain values), the figures written and key numbers.
 
-    ``key`` holds the few numbers that the README quotes and the suite's test checks for sanity.
+    ``key`` holds the few numbers that docs/benchmarks.md quotes and the suite's test checks for sanity.
     """
 
     name: str

@@ -29,6 +29,7 @@ import argparse
 import csv
 import math
 import time
+import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Iterable
@@ -62,7 +63,7 @@ FPS = 24.0
 COLUMNS = (
     "kind", "name", "shape", "h", "b", "c", "d", "density", "damping", "dt", "scheme", "magnitude",
     "slopes", "substeps", "finite", "energy_check", "energy_worst", "energy_tol", "settle_check",
-    "settle_steps", "settle_error", "settle_tol", "cond_K", "seconds", "ok", "note",
+    "settle_steps", "settle_error", "settle_tol", "cond_K", "seconds", "ok", "note", "warned",
 )
 
 
@@ -110,6 +111,8 @@ class Outcome:
     cond_K: float = 0.0
     seconds: float = 0.0
     failures: list[str] = field(default_factory=list)
+    #: the warnings the case raised (a scene's ProxygridWarnings: many substeps, an unphysical dent), each once
+    warned: list[str] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -130,7 +133,7 @@ class Outcome:
             settle_check=self.settle_check, settle_steps=self.settle_steps,
             settle_error=f"{self.settle_error:.3g}", settle_tol=f"{self.settle_tol:.3g}",
             cond_K=f"{self.cond_K:.3g}", seconds=f"{self.seconds:.3f}", ok=self.ok,
-            note="; ".join(self.failures),
+            note="; ".join(self.failures), warned="; ".join(self.warned),
         )
         return out
 
@@ -456,13 +459,16 @@ def run_scene_case(case: Case, mode: str = "quick") -> Outcome:
 def run_case(case: Case, mode: str = "quick") -> Outcome:
     """Run one case; any exception is an outcome too (``ok`` False, the exception in the note)."""
     t0 = time.perf_counter()
-    try:
-        return run_stepper_case(case, mode) if case.kind == "stepper" else run_scene_case(case, mode)
-    except Exception as exc:  # the sweep records every failure, whatever it is
-        out = Outcome(case, finite=False)
-        out.fail(f"{type(exc).__name__}: {exc}")
-        out.seconds = time.perf_counter() - t0
-        return out
+    with warnings.catch_warnings(record=True) as caught:  # a warning is part of the outcome, in its row
+        warnings.simplefilter("always")
+        try:
+            out = run_stepper_case(case, mode) if case.kind == "stepper" else run_scene_case(case, mode)
+        except Exception as exc:  # the sweep records every failure, whatever it is
+            out = Outcome(case, finite=False)
+            out.fail(f"{type(exc).__name__}: {exc}")
+            out.seconds = time.perf_counter() - t0
+    out.warned = list(dict.fromkeys(f"{w.category.__name__}: {w.message}" for w in caught))
+    return out
 
 
 def write_csv(path: Path | str, outcomes: Iterable[Outcome]) -> Path:

@@ -213,9 +213,9 @@ REST_MESH_FORMAT = "obj"
 #: The schemes a scene may step with (``solver.SCHEMES``: "euler", "newmark", "generalized-alpha").
 SCHEME_NAMES = SCHEMES
 #: A scene's scheme when none is given: second order, unconditionally stable, and it damps the grid's
-#: stiffest modes by DEFAULT_RHO_INF per step while keeping the animation's (README "Time schemes").
+#: stiffest modes by DEFAULT_RHO_INF per step while keeping the animation's (docs/solver.md, "Time schemes").
 DEFAULT_SCHEME = "generalized-alpha"
 #: A scene's longest substep when none is given, seconds: 6 substeps per frame at 24 fps, the fewest at
 #: which the default scheme keeps >= 0.98 of the release test's amplitude with a worst frame error under
-#: 5 % (benchmarks/study_galpha.py; the README's "Time schemes").
+#: 5 % (benchmarks/study_galpha.py; docs/solver.md, "Time schemes").
 DEFAULT_DT = 1.0 / 144.0

@@ -48,7 +48,7 @@ FACTOR_BYTES_PER_ENTRY = 16
 OPERATOR_BYTES_PER_UNKNOWN = 25 * 12 * 3
 STATE_BYTES_PER_UNKNOWN_COMPONENT = 8 * 10
 #: Seconds per factorization entry and component of one substep's triangular solves (0.89 ms for a
-#: 65 x 65 x 3 step with 4e5 entries, README "Performance"; rounded up).
+#: 65 x 65 x 3 step with 4e5 entries, docs/benchmarks.md, "Headline figures"; rounded up).
 SECONDS_PER_ENTRY_COMPONENT = 1.0e-9
 
 _CGROUP_V2 = Path("/sys/fs/cgroup")

@@ -22,7 +22,7 @@ MESHES = ROOT / ".." / "shared" / "meshes"
 
 # file: (loaded vertices, welded vertices, faces, has uv, has normals,
 #        pieces joined by shared edges as loaded, and after welding).
-# suzanne: the README's 4 pieces are trimesh's split (manifold adjacency); a 2-face piece shares an
+# suzanne: its 4 pieces are trimesh's split (manifold adjacency); a 2-face piece shares an
 # edge that 4 faces use, so by shared edges it is 3. The bunny's file lists 35,947 vertices, 1,113
 # of them unused: trimesh drops those.
 REAL = {

@@ -162,7 +162,7 @@ def _assert_shared(name, count):
         assert c.outside == 0.0 and c.layer < 0.1, c
         if name in ("stanford-bunny", "spot"):  # dense meshes with no open border near the pokes
             assert c.crack < 1.0 and c.flips == 0 and c.nearest >= 0.5, c
-        elif not near_rim:  # a mesh's own open border is clamped (README, "not good at")
+        elif not near_rim:  # a mesh's own open border is clamped (docs/guide.md, "not good at")
             assert c.nearest >= 0.5, c
 
 

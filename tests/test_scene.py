@@ -153,7 +153,7 @@ def test_bad_options_name_the_option(kwargs, words):
 
 
 def test_readme_scene_example(tmp_path):
-    """The README's Scene example, on the default scheme and substep: about 8.02e-04 left 20 frames after
+    """The Scene example of docs/guide.md, on the default scheme and substep: about 8.02e-04 left 20 frames after
     the release (9.07e-04 before issue 16: the moving force's padded flattening is reused, 8.22e-04, and
     the wake's older spheres are merged into a capsule; during the push they agree to 0.3 to 3 % of the
     peak; Newmark

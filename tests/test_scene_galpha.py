@@ -95,7 +95,7 @@ def _plastic_press(**options):
 def test_plasticity_on_generalized_alpha():
     """A plastic press held and let go. On the defaults a groove stays;
     at 1/1440 s generalized-alpha and newmark agree within 1 %. The flow at the frame ends makes the
-    depths sensitive to the substep for every scheme (README "Time schemes"): on the defaults the press
+    depths sensitive to the substep for every scheme (docs/solver.md, "Time schemes"): on the defaults the press
     is 22 % and the groove 34 % deeper than converged (backward Euler at 1/240 s: 17 % and 34 %)."""
     press, groove, moving = _plastic_press()
     fine = _plastic_press(dt=1 / 1440)

@@ -10,7 +10,7 @@ import pytest
 
 from proxygrid import Force, Material, SceneError, load_mesh, load_scene
 from proxygrid.registry import DEFAULT_DT, DEFAULT_RHO_INF, DEFAULT_SCHEME
-from proxygrid.scenefile import Output, read_scene_file
+from proxygrid.scene.scenefile import Output, read_scene_file
 
 from _sheets import write_sheet
 
@@ -271,12 +271,15 @@ def test_make_demo_reproduces_the_committed_mesh(tmp_path):
 
 
 def test_the_readme_example_reads(scene_dir):
-    readme = (ROOT / "README.md").read_text()
-    section = readme[readme.index("## Scene files"):]
-    example = section[section.index("```toml") + len("```toml"):section.index("```", section.index("```toml") + 7)]
-    spec = read_scene_file(scene_file(scene_dir, example))
-    assert spec.frames == (1, 48) and len(spec.forces) == 1 and spec.options["resolution"] == 33
-    assert spec.output == Output(scene_dir / "frames", "obj")
+    """The README's scene-file example and the full reference in docs/formats.md (the first ```toml
+    block of each one's "## Scene files")."""
+    for page in ("README.md", "docs/formats.md"):
+        text = (ROOT / page).read_text()
+        section = text[text.index("## Scene files"):]
+        example = section[section.index("```toml") + len("```toml"):section.index("```", section.index("```toml") + 7)]
+        spec = read_scene_file(scene_file(scene_dir, example))
+        assert spec.frames == (1, 48) and len(spec.forces) == 1 and spec.options["resolution"] == 33, page
+        assert spec.output == Output(scene_dir / "frames", "obj"), page
 
 
 def test_the_render_table_reads_every_key(scene_dir):
@@ -418,8 +421,10 @@ def test_the_press_line_example_reads():
 
 
 def test_the_readme_line_and_radial_example_reads(scene_dir):
-    readme = (ROOT / "README.md").read_text()
-    section = readme[readme.index("## Scene files"):readme.index("## Rendering")]
+    """The line-and-radial example: the second ```toml block of docs/formats.md's "## Scene files"."""
+    formats = (ROOT / "docs" / "formats.md").read_text()
+    start = formats.index("\n## Scene files\n")
+    section = formats[start:formats.index("\n## ", start + 1)]
     example = section.split("```toml")[2].split("```")[0]
     spec = read_scene_file(scene_file(scene_dir, 'mesh = "sheet.obj"\n' + example))
     assert [f.kind for f in spec.forces] == ["line", "radial"]

@@ -7,6 +7,7 @@ sweep's docstring for the checks and their tolerances). Each run writes its tabl
 """
 
 import csv
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -38,17 +39,34 @@ def outcome_of(mode, index):
     return _DONE[mode, index]
 
 
+#: What a quick scene case must warn (ProxygridWarning, each once), by its name; every other case warns nothing.
+EXPECTED_WARNINGS = {
+    "dt=1e-05": r"ProxygridWarning: dt=1e-05: 4167 substeps a frame at fps=24 ",
+    "magnitude=1e+09": r"ProxygridWarning: forces\[0\]: the peak displacement [\d.e+]+ exceeds the deformation radius "
+                       r"0.7 .*: an unphysical dent",
+    "slopes=(10.0, -10.0, 10.0, -10.0)": r"ProxygridWarning: forces\[0\]: the peak displacement 0\.\d+ exceeds the "
+                                         r"deformation radius 0.7 .*: an unphysical dent",
+}
+
+
 @pytest.mark.parametrize("index", range(len(QUICK)), ids=[case_id(c) for c in QUICK])
 def test_quick_case(index):
     outcome = outcome_of("quick", index)
     assert outcome.finite, outcome.failures
     assert outcome.ok, outcome.failures
+    case = QUICK[index]
+    expected = EXPECTED_WARNINGS.get(case.name) if case.kind == "scene" else None
+    if expected is None:
+        assert outcome.warned == []
+    else:
+        assert len(outcome.warned) == 1 and re.match(expected, outcome.warned[0]), outcome.warned
 
 
 def test_quick_sweep_writes_a_row_for_every_case(tmp_path):
     outcomes = [outcome_of("quick", i) for i in range(len(QUICK))]
     path = sweep.write_csv(tmp_path / "stress.csv", outcomes)
-    rows = list(csv.DictReader(path.open()))
+    with path.open() as table:
+        rows = list(csv.DictReader(table))
     assert len(rows) == len(QUICK)
     assert tuple(rows[0]) == sweep.COLUMNS
     assert all(r["ok"] == "True" and r["finite"] == "True" for r in rows), [r for r in rows if r["ok"] != "True"]
@@ -76,12 +94,13 @@ def test_the_sweep_script_writes_the_table_where_asked(tmp_path):
                             cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stdout + result.stderr
     assert f"{len(QUICK)} cases, 0 failed" in result.stdout
-    assert len(list(csv.DictReader(out.open()))) == len(QUICK)
+    with out.open() as table:
+        assert len(list(csv.DictReader(table))) == len(QUICK)
 
 
 def test_there_is_no_explicit_scheme_to_limit():
     """Both schemes are implicit and unconditionally stable, so no dt is refused; an explicit scheme
-    added later must refuse a dt above its stability limit and say the limit (README, Stress tests)."""
+    added later must refuse a dt above its stability limit and say the limit (docs/solver.md, Stress tests)."""
     assert set(SCHEMES) == {"euler", "newmark", "generalized-alpha"}
     with pytest.raises(SolverError, match="scheme='explicit'"):
         Stepper((9, 9), 0.1, Coefficients(), dt=1.0, scheme="explicit")
@@ -106,6 +125,7 @@ def test_full_case(index):
 def test_full_sweep_table(tmp_path):
     outcomes = [outcome_of("full", i) for i in range(len(FULL))]
     path = sweep.write_csv(tmp_path / "stress-full.csv", outcomes)
-    rows = list(csv.DictReader(path.open()))
+    with path.open() as table:
+        rows = list(csv.DictReader(table))
     assert len(rows) == len(FULL)
     assert all(r["ok"] == "True" for r in rows), [r["name"] for r in rows if r["ok"] != "True"]

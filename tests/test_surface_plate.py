@@ -81,7 +81,7 @@ def test_a_flat_piece_has_no_metric_and_a_curved_one_has():
 
 def test_the_planar_map_converges_to_the_same_dent(sphere):
     # The planar projection shears a cap (g_12 != 0): the metric's cross term makes it the surface's
-    # plate too; its clamping at the curved rim is first order there (README, The solver).
+    # plate too; its clamping at the curved rim is first order there (docs/solver.md).
     near = cap_row(sphere, 30, "planar", 65)
     coarse, fine = (cap_row(sphere, 60, "planar", n) for n in (65, 129))
     print(f"planar: 30 deg cap peak {near['peak']:.4f}; 60 deg cap peak error {abs(coarse['peak'] - 1):.4f} at 65 "
