@@ -22,6 +22,8 @@ from pathlib import Path
 
 import pytest
 
+from _display import virtual_display
+
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
 CI_RUN = ROOT / ".ci" / "run"
@@ -81,39 +83,11 @@ def environment(**extra: str) -> dict[str, str]:
     return {**os.environ, "PYTHONPATH": str(ROOT), **extra}
 
 
-def _free_display() -> int:
-    for n in range(91, 400):
-        if not (Path(f"/tmp/.X11-unix/X{n}").exists() or Path(f"/tmp/.X{n}-lock").exists()):
-            return n
-    raise RuntimeError("no free X display number")
-
-
 @pytest.fixture(scope="module")
 def xvfb():
-    """A virtual X display (":N") on a free display number, stopped after the module."""
-    exe = shutil.which("Xvfb")
-    if exe is None:
-        if os.environ.get("CI") == "true":
-            pytest.fail("Xvfb is missing: .ci/run installs it (apt-get install xvfb)")
-        pytest.skip("Xvfb is not installed (apt-get install xvfb; CI installs it)")
-    for _ in range(5):
-        n = _free_display()
-        proc = subprocess.Popen([exe, f":{n}", "-screen", "0", "1280x1024x24", "-nolisten", "tcp"],
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        deadline = time.monotonic() + 15
-        while proc.poll() is None and not Path(f"/tmp/.X11-unix/X{n}").exists() and time.monotonic() < deadline:
-            time.sleep(0.05)
-        if proc.poll() is None and Path(f"/tmp/.X11-unix/X{n}").exists():
-            break
-        proc.kill()  # another server took the number first: try the next one
-        proc.wait()
-    else:
-        pytest.fail("Xvfb did not start")
-    try:
-        yield f":{n}"
-    finally:
-        proc.terminate()
-        proc.wait(10)
+    """A virtual X display (":N") for the module."""
+    with virtual_display() as display:
+        yield display
 
 
 class _ClientMessage(ctypes.Structure):

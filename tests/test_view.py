@@ -4,11 +4,9 @@ number. CI installs Xvfb (.ci/run); there (CI=true) a missing Xvfb fails the tes
 
 import json
 import os
-import shutil
 import subprocess
 import sys
 import textwrap
-import time
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +16,8 @@ import trimesh
 import proxygrid as pg
 from proxygrid.cli.main import main
 from proxygrid.scene.scenefile import read_scene_file
+
+from _display import virtual_display
 
 pytest.importorskip("pyvista")
 ROOT = Path(__file__).resolve().parents[1]
@@ -134,39 +134,11 @@ def test_bad_view_arguments_are_one_line(tmp_path, ball, capsys):
     assert "exists" in capsys.readouterr().err
 
 
-def _free_display() -> int:
-    for n in range(91, 400):
-        if not (Path(f"/tmp/.X11-unix/X{n}").exists() or Path(f"/tmp/.X{n}-lock").exists()):
-            return n
-    raise RuntimeError("no free X display number")
-
-
 @pytest.fixture
 def xvfb():
-    """A virtual X display (":N"), started on a free display number and stopped after the test."""
-    exe = shutil.which("Xvfb")
-    if exe is None:
-        if os.environ.get("CI") == "true":
-            pytest.fail("Xvfb is missing: .ci/run installs it (apt-get install xvfb)")
-        pytest.skip("Xvfb is not installed (apt-get install xvfb; CI installs it)")
-    for _ in range(5):
-        n = _free_display()
-        proc = subprocess.Popen([exe, f":{n}", "-screen", "0", "1280x1024x24", "-nolisten", "tcp"],
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        deadline = time.monotonic() + 15
-        while proc.poll() is None and not Path(f"/tmp/.X11-unix/X{n}").exists() and time.monotonic() < deadline:
-            time.sleep(0.05)
-        if proc.poll() is None and Path(f"/tmp/.X11-unix/X{n}").exists():
-            break
-        proc.kill()  # another server took the number first: try the next one
-        proc.wait()
-    else:
-        pytest.fail("Xvfb did not start")
-    try:
-        yield f":{n}"
-    finally:
-        proc.terminate()
-        proc.wait(10)
+    """A virtual X display (":N") for the test."""
+    with virtual_display() as display:
+        yield display
 
 
 #: Run in a subprocess on the virtual display: `proxygrid view MESH --save FILE`, its window's
