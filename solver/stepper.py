@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import itertools
 from collections import OrderedDict
-from typing import Any, Literal
+from typing import Any, Iterable, Iterator, Literal
 
 import numpy as np
 import scipy.sparse as sp
@@ -101,7 +102,9 @@ class Stepper:
     that load from its second step on. A load that jumps between calls is ramped over the first step
     (the trapezoid of newmark, which it equals at rho_inf = 1); to make the jump happen at the start of
     the call instead (a load read at a frame and held over its substeps), call ``jump_load(load)``
-    first. The carried state is q, v, a (``acceleration``) and f_n (``last_load``).
+    first. ``march(loads)`` takes a load per step instead (a load sampled at each step's own time), which
+    every scheme treats the same way, step after step. The carried state is q, v, a (``acceleration``)
+    and f_n (``last_load``).
     With density = damping = 0 every step is the static solve ``K q = f + g``.
     """
 
@@ -348,14 +351,43 @@ class Stepper:
         """
         if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 0:
             raise SolverError(f"steps={steps!r}: expected an integer >= 0")
+        self._march(itertools.repeat(self._load_vector(load), int(steps)))
+        return self.displacement
+
+    def march(self, loads: Iterable[Any]) -> np.ndarray:
+        """Advance one step per entry of ``loads``, step j ending under ``loads[j]``; return the displacement.
+
+        The load of a step is read at the step's own end time (a load that changes over the steps: a
+        keyframed or moving force sampled at each substep); each scheme treats it as it treats a held
+        load that changes between calls of ``step``: backward Euler takes the new load, newmark the
+        trapezoid of the step's two loads (through the acceleration it carries), generalized-alpha the
+        load at its alpha point between them. Equal consecutive loads are exactly ``step(load, n)``.
+
+        Parameters
+        ----------
+        loads : iterable of (M, N, k) or (M, N) float (or None: no load)
+            The load at the end of each step, in order; read one at a time.
+
+        Returns
+        -------
+        (M, N, k) float
+            The displacement after the last step.
+        """
+        self._march(self._load_vector(load) for load in loads)
+        return self.displacement
+
+    def _march(self, vectors: Iterator[np.ndarray]) -> None:
+        """One step per load vector (no g) of ``vectors``; a vector repeated (the same object) is a held load."""
         if self._alpha is not None:
-            return self._step_alpha(self._load_vector(load), int(steps))
-        f_load = self._load_vector(load)
-        f = f_load + self._g
+            self._march_alpha(vectors)
+            return
         c, dt = self.coefficients, self.dt
         rho, eta = c.density, c.damping
         factor = self._factor() if self.backend == "sparse" else None
-        for _ in range(int(steps)):
+        f_load, f = None, None
+        for vector in vectors:
+            if vector is not f_load:
+                f_load, f = vector, vector + self._g
             q0, v0 = self._q, self._v
             if self.scheme == "euler":
                 rhs = f + (rho / dt**2) * (q0 + dt * v0) + (eta / dt) * q0
@@ -376,25 +408,25 @@ class Stepper:
                 v1 = 2.0 * (q1 - q0) / dt - v0
                 self._a = 2.0 * (v1 - v0) / dt - self._a if rho > 0 else self._a
             self._q, self._v = q1, v1
-            self.steps_taken += 1
-        if steps:
             self._f_last = f_load
-        return self.displacement
+            self.steps_taken += 1
 
-    def _step_alpha(self, load: np.ndarray, steps: int) -> np.ndarray:
-        """``steps`` generalized-alpha steps under ``load`` (no g), from f_n = the last load."""
+    def _march_alpha(self, vectors: Iterator[np.ndarray]) -> None:
+        """Generalized-alpha steps, one per load vector (no g), from f_n = the last load."""
         p, c = self._alpha, self.coefficients
         k = alpha_step(p, c, self.dt)
         solve = self._factor().solve if self.backend == "sparse" else self._dense_solve
-        f_held = load + self._g
-        for i in range(steps):
+        f_load, f_held = None, None
+        for load in vectors:
+            if load is not f_load:
+                f_load, f_held = load, load + self._g
             q, v, a = self._q, self._v, self._a
             if c.is_static:
                 q1 = solve(f_held)
                 v1, a1 = (q1 - q) / self.dt, np.zeros_like(q1)
             else:
                 f_alpha = f_held
-                if i == 0 and np.any(self._f_last != load):
+                if self._f_last is not load and np.any(self._f_last != load):
                     f_alpha = (1.0 - p.alpha_f) * load + p.alpha_f * self._f_last + self._g
                 dq = solve(f_alpha - self.operator.K @ q + k.cv * v + k.ca * a) * k.inv_s
                 a1 = k.c0 * dq - k.c1 * v - k.c2 * a
@@ -402,10 +434,8 @@ class Stepper:
                 q1 = q + dq
             self.solves += 1
             self._q, self._v, self._a = q1, v1, a1
-            self.steps_taken += 1
-        if steps:
             self._f_last = load
-        return self.displacement
+            self.steps_taken += 1
 
     def static_refined(self, load: Any = None, tol: float = 1e-9, max_iter: int = 8) -> np.ndarray | None:
         """The static solution ``K q = f + g`` reached from the current q by iterative refinement with

@@ -12,6 +12,7 @@ import proxygrid as pg
 import solver
 from _sheets import sheet, write_sheet
 from benchmarks import study_galpha as release
+from benchmarks.study_time_order import keyed_release_reference
 from proxygrid.registry import DEFAULT_DT, DEFAULT_SCHEME
 
 GA = "generalized-alpha"
@@ -41,26 +42,41 @@ def _release_scene(**options):
     return scene, centre
 
 
+def _keyed_loads(substeps: int):
+    """The release test's load at every substep time, as a Scene reads its keys {6: 1, 7: 0}: 1 up to
+    frame 6, linear to 0 at frame 7 (DESIGN.md: loads at each substep's own time), frames 1 to FRAMES."""
+    for k in range(1, release.FRAMES + 1):
+        t = (k - 1) + np.arange(1, substeps + 1) / substeps
+        yield [np.full((release.N, release.N, 1), float(np.clip(7.0 - tj, 0.0, 1.0))) for tj in t]
+
+
 def test_the_release_test_through_a_scene_on_its_defaults():
     """At the default scheme, rho_inf and substep the Scene keeps >= 0.98 of the true amplitude over
-    frames 25 to 48 with a worst frame error under 5 % of the peak (the exact solution in time of the
-    same grid as reference), and it is the stepper's own run (jump_load at each load change)."""
+    frames 25 to 48 with a worst frame error under 5 % of the peak (against the exact solution in time of
+    the same grid under the load its keys describe: 0.989 kept, 0.030; 0.987 and 0.037 while a frame's
+    load was held over its substeps, against the step that made), and it is the stepper's own run under
+    the load at every substep's time (`Stepper.march`), the load on from the start (`jump_load`)."""
     scene, centre = _release_scene()
     series = np.array([fr.displacement[centre, 2] for fr in scene.frames(1, release.FRAMES)])
     assert scene.frame(release.FRAMES).stats["grids"][0].shape == (33, 33)  # the study's grid
-    kept, error = release.metrics(series, release.modal_reference())
+    kept, error = release.metrics(series, keyed_release_reference())
     print(f"release through a Scene: kept {kept:.4f}, worst frame error {error:.4f} of the peak")
     assert kept >= 0.98 and error < 0.05
-    stepper = release.run(GA, scene.substeps, scene.rho_inf, "jump")
+    st = solver.Stepper((release.N, release.N, 1), release.H, release.MATERIAL, (1.0 / release.FPS) / scene.substeps,
+                        scheme=GA, rho_inf=scene.rho_inf)
+    st.jump_load(np.ones((release.N, release.N, 1)))
+    stepper = np.array([st.march(loads)[release.CENTRE][0] for loads in _keyed_loads(scene.substeps)])
     assert np.abs(series - stepper).max() <= 1e-9 * np.abs(stepper).max()
 
 
 def test_the_release_test_through_a_scene_with_backward_euler_loses_the_wobble():
-    """The table's first row through the Scene: euler at 1/240 s keeps about 0.73."""
+    """The table's first row through the Scene: euler at 1/240 s keeps about 0.73 (0.734 against the
+    keyed load's exact solution; 0.726 against the step while loads were held over a frame)."""
     scene, centre = _release_scene(scheme="euler", dt=1 / 240)
     series = np.array([fr.displacement[centre, 2] for fr in scene.frames(1, release.FRAMES)])
-    kept, error = release.metrics(series, release.modal_reference())
-    assert kept == pytest.approx(0.726, abs=0.005) and error > 0.3
+    kept, error = release.metrics(series, keyed_release_reference())
+    print(f"euler through a Scene: kept {kept:.4f}, worst frame error {error:.4f}")
+    assert kept == pytest.approx(0.734, abs=0.005) and error > 0.3
 
 
 # ------------------------------------------------------ the other schemes
@@ -136,12 +152,15 @@ def _nudged_scene(nudge: float):
 
 
 def test_the_carry_over_keeps_the_acceleration():
-    """Moving the force by 1e-6 at frame 11 builds a new grid; the acceleration carried onto it through
-    the mesh stays of the size of the unmoved run's (a consistent restart on the new grid makes it 240
-    times that: the carried displacement is not the new grid's equilibrium at its finest scale), and
-    the motion stays within 1 % of the peak of the unmoved run's."""
+    """Moving the force by 1e-10 at frame 11 builds a new grid; the acceleration carried onto it through
+    the mesh is a kick of at most 5 times the largest acceleration of the unmoved run (24.9 against 5.83;
+    a consistent restart on the new grid makes it 240 times the acceleration there: the carried
+    displacement is not the new grid's equilibrium at its finest scale) that dies down within two frames,
+    and the motion stays within 1 % of the peak of the unmoved run's (8.4e-3). (A nudge of 1e-6 moves a
+    node of the new grid across the force radius for five of the frame's six substeps, now that the load
+    is read at every substep: 1.5e-2, a different load, not the carry.)"""
     runs = []
-    for nudge in (0.0, 1e-6):
+    for nudge in (0.0, 1e-10):
         scene = _nudged_scene(nudge)
         disp, acc = [], []
         for fr in scene.frames(1, 16):
@@ -151,11 +170,13 @@ def test_the_carry_over_keeps_the_acceleration():
                 assert fr.stats["factorizations"] == (1 if nudge else 0)  # a new grid, or the old one
         runs.append((np.array(disp), np.array(acc)))
     (d0, a0), (d1, a1) = runs
-    ratio = np.abs(a1[10:]).max(axis=(1, 2)) / np.abs(a0[10:]).max(axis=(1, 2))
+    largest = np.abs(a0).max()
+    kick = np.abs(a1[10:]).max(axis=(1, 2)) / largest
     error = np.abs(d1 - d0).max() / np.abs(d0).max()
-    print("acceleration after the carry / unmoved, frames 11-16:", ratio.round(2), "motion error", error)
+    print("acceleration after the carry / the unmoved run's largest, frames 11-16:", kick.round(2), "motion error",
+          error)
     assert np.abs(a1[:10] - a0[:10]).max() == 0
-    assert ratio.max() < 3 and error < 0.01
+    assert kick.max() < 5 and kick[2:].max() < 2 and error < 0.01
 
 
 # ------------------------------------------------------------- rho_inf in

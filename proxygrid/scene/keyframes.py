@@ -39,6 +39,19 @@ class Track:
             out = (1.0 - t) * v[k] + t * v[k + 1]
         return float(out) if v.ndim == 1 else np.array(out, dtype=float)
 
+    def at_frames(self, frames: np.ndarray) -> np.ndarray:
+        """The values at many frames at once, ``(len(frames),)`` or ``(len(frames), 3)``: each exactly
+        ``at(frame)`` (the same arithmetic), for a scene's substep times."""
+        x = np.asarray(frames, dtype=float)
+        f, v = self.frames, self.values
+        if f.size == 1:
+            return np.repeat(v[:1], x.size, axis=0)
+        k = np.clip(np.searchsorted(f, x, side="right") - 1, 0, f.size - 2)
+        t = np.clip((x - f[k]) / (f[k + 1] - f[k]), 0.0, 1.0)
+        if v.ndim > 1:
+            t = t[:, None]
+        return (1.0 - t) * v[k] + t * v[k + 1]
+
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Track):
             return NotImplemented

@@ -1,8 +1,11 @@
 """Scenes in time: a mesh, a material and forces over frames, solved frame by frame (DESIGN.md "Time").
 
-A frame interval 1/fps is n = ceil((1/fps) / dt) substeps of exactly (1/fps) / n. Loads and
-coefficients are read at the frame being computed and held over its substeps. Frame ``start_frame``
-shows the rest mesh; frame k shows the state after k - start_frame frame intervals.
+A frame interval 1/fps is n = ceil((1/fps) / dt) substeps of exactly (1/fps) / n. Loads are evaluated
+at each substep's own time, keyframes interpolated (`proxygrid.scene.timeline`), so every scheme keeps
+its order in time; the coefficients and slopes are read at the frame being computed and held over its
+substeps. A load already on at ``start_frame`` steps on there (the rest state is under no load), and
+the scheme's acceleration takes the jump (`Stepper.jump_load`). Frame ``start_frame`` shows the rest
+mesh; frame k shows the state after k - start_frame frame intervals.
 
 The grids come from the pipeline (`proxygrid.pipeline.run.build_region`, the same stages as `deform`);
 a scene owns only what time adds: a stepper per grid that holds its state, the wake of a moving force
@@ -10,8 +13,9 @@ a scene owns only what time adds: a stepper per grid that holds its state, the w
 vertex, and the state is carried onto new grids through the mesh), the skipping, and plasticity.
 
 Skipped work (DESIGN.md "Skip what a scene doesn't need"): no solve at or before start_frame; none
-for a grid with no load, no slope and no motion; no further substeps once a held load has settled (the
-state is then the static solution, checked against a static solve); one factorization per (grid,
+for a grid with no load, no slope and no motion over the frame; no further substeps once a load held
+over whole frames has settled (the state is then the static solution, checked against a static solve;
+``proxygrid._tolerances.SETTLE_TOL``, relative to that solution); one factorization per (grid,
 coefficients, dt); one grid and W per unchanged region. Every frame's ``stats`` and the run's
 ``summary()`` say what was done and what was skipped, and why.
 """
@@ -35,6 +39,7 @@ from .._errors import ProxygridError, SceneError
 from .._tolerances import REST_TOL, SETTLE_TOL, SUBSTEP_ROUNDOFF, WAKE_TOL
 from .._validate import frame_number, positive_number
 from .frames import Frame, FrameArrays
+from .timeline import FrameLoad, Timeline
 from ..pipeline.grid import ProxyGrid
 from ..io.mesh import Mesh
 from ..io.files import load_mesh
@@ -62,7 +67,6 @@ class _Patch:
     proxy: ProxyGrid
     stepper: Stepper
     settled: tuple | None = None  # (load bytes, coefficients, slopes) under which it settled
-    last_load: bytes | None = None  # the load of the last frame stepped
     static: Stepper | None = None  # K q = f on this grid, for the settle check (made when first needed)
 
 
@@ -76,6 +80,10 @@ class _Group:
     labels: list[int | None] = field(default_factory=list)  # the spheres' indices in Scene.forces
     follow: Follow | None = None  # the pieces not solved alone that follow the grids' (`proxygrid.pipeline.follow`)
     followed: list[str] = field(default_factory=list)  # those pieces, and why
+
+    def members(self) -> list[int]:
+        """The forces (indices into the scene's) that load its grids: its pushing spheres'."""
+        return [i for i in self.labels if i is not None]
 
 
 @dataclass(eq=False)
@@ -311,7 +319,7 @@ class Scene:
         return wake(self._spheres, self._prep.vertices[ids[moving]], current, merge=REGIONS[self.region].segments)
 
     def _build_group(self, key: tuple, spheres: list[ForceState], labels: list[int | None], mat,
-                     work: _Work) -> _Group:
+                     work: _Work, timeline: Timeline) -> _Group:
         """A new region's grids (the pipeline's stages 1 to 4), their steppers, and the motion
         carried onto them through the mesh."""
         group = _Group(key, spheres, labels=labels)
@@ -328,9 +336,11 @@ class Scene:
             writeback.vertex_map(proxy)
             ids = proxy.piece.vertices
             if np.any(self._disp[ids]) or np.any(self._vel[ids]):
-                # under the last frame's load as this grid sees it; the frame's own load then jumps in
+                # under the load at the frame interval's start (t_0) as this grid sees it, from which
+                # its substeps go on
                 q, v, a = writeback.onto_nodes(proxy, self._disp, self._vel, self._acc)
-                stepper.set_state(q, v, proxy.load(self._spheres), acceleration=a if self._accelerates else None)
+                under = proxy.load([timeline.state(i, 0) for i in group.members()])
+                stepper.set_state(q, v, under, acceleration=a if self._accelerates else None)
             elif any(mat.slopes):  # at rest, the slopes pull: the acceleration they give, as the scheme expects
                 stepper.set_state(np.zeros(proxy.shape + (3,)))
             work.lap("transfer", t1)
@@ -338,7 +348,7 @@ class Scene:
         return group
 
     def _groups_of(
-        self, spheres: list[ForceState], label_of: dict[tuple, int], mat, work: _Work
+        self, spheres: list[ForceState], label_of: dict[tuple, int], mat, work: _Work, timeline: Timeline
     ) -> dict[tuple, _Group]:
         """This frame's groups: kept where their places did not change, built where they did.
         ``label_of``: the index in ``forces`` of each pushing force, by its `sphere_key`."""
@@ -349,7 +359,7 @@ class Scene:
             key = tuple(sorted(sphere_key(s) for s in g_spheres))
             group = self._groups.get(key)
             if group is None:
-                group = self._build_group(key, g_spheres, labels, mat, work)
+                group = self._build_group(key, g_spheres, labels, mat, work, timeline)
             else:
                 group.spheres, group.labels = g_spheres, labels  # same places; this frame's values
             groups[key] = group
@@ -360,32 +370,34 @@ class Scene:
         work = _Work()
         mat = self.material.at(k)
         t0 = time.perf_counter()
+        timeline = Timeline(self.forces, k, self.substeps)
         label_of, pushing = {}, []
-        for i, s in enumerate(f.at(k) for f in self.forces):
+        for i in range(len(self.forces)):
+            s = timeline.pushing(i)
             if s.on:
                 label_of.setdefault(sphere_key(s), i)
                 pushing.append(s)
                 note(work.notes, radii(i, s))
         spheres = without_contained(pushing + self._wake(WAKE_TOL * self._peak, pushing))
         work.lap("region", t0)
-        groups = self._groups_of(spheres, label_of, mat, work)
+        groups = self._groups_of(spheres, label_of, mat, work, timeline)
         # the previous frame's field is read by the carry above; from here on it is this frame's
         self._disp[self._ids] = 0.0
         self._vel[self._ids] = 0.0
         self._acc[self._ids] = 0.0
         for group in groups.values():
             for patch in group.patches:
-                self._step_patch(patch, group, mat, work)
+                self._step_patch(patch, group, mat, work, timeline)
             self._follow(group, work)
         self._groups, self._spheres = groups, spheres
         return self._finish(k, groups, work)
 
-    def _step_patch(self, patch: _Patch, group: _Group, mat, work: _Work) -> None:
+    def _step_patch(self, patch: _Patch, group: _Group, mat, work: _Work, timeline: Timeline) -> None:
         """One grid over one frame interval: skipped, stepped, or found settled; then plastic flow
         and the transfer of its state to the mesh."""
         coefficients, slopes = mat.coefficients, mat.slopes
         st, proxy = patch.stepper, patch.proxy
-        load = proxy.load(group.spheres)
+        load = FrameLoad(proxy, group.members(), timeline)
         t1 = time.perf_counter()
         if not _same_slopes(st.slopes, slopes):
             patch.stepper = st = self._restep(st, proxy, coefficients, slopes)
@@ -393,10 +405,10 @@ class Scene:
         before = st.factorizations
         st.update(coefficients, self.substep)
         work.lap("factorization", t1)
-        signature = (load.tobytes(), coefficients, tuple(slopes))
-        if not needs_solve(load, slopes) and st.at_rest:
+        signature = (load.first.tobytes(), coefficients, tuple(slopes)) if load.held else None
+        if not (load.any() or any(slopes)) and st.at_rest:
             work.reasons.add(SKIP_REST)
-        elif patch.settled == signature:
+        elif signature is not None and patch.settled == signature:
             work.reasons.add(SKIP_SETTLED)
         else:
             patch.settled = None
@@ -405,7 +417,7 @@ class Scene:
             work.lap("solve", t2)
         work.counts["factorizations"] += st.factorizations - before
         if mat.creep > 0 and not st.at_rest:
-            flowed = self._plastic_flow(patch, group, mat, load)
+            flowed = self._plastic_flow(patch, group, mat)
             work.plastic_changed = work.plastic_changed or flowed
         t3 = time.perf_counter()
         q_now = st.displacement
@@ -433,26 +445,30 @@ class Scene:
             f.apply(self._plastic)
             self._plastic_ids = np.union1d(self._plastic_ids, f.ids)
 
-    def _substeps(self, patch: _Patch, load: np.ndarray, signature: tuple, mat, work: _Work) -> None:
-        """The frame's substeps on one grid; then back exactly at rest, or settled on its static
-        solution, where that is so."""
+    def _substeps(self, patch: _Patch, frame_load: FrameLoad, signature: tuple | None, mat, work: _Work) -> None:
+        """The frame's substeps on one grid, each under the load at its own end time; then back exactly
+        at rest, or settled on its static solution, where that is so."""
         st = patch.stepper
         n_sub = self.substeps
-        if self._accelerates and signature[0] != patch.last_load:
-            # the load steps at the frame boundary and is held over the substeps: the acceleration
-            # takes the jump, so a keyframed load keeps second order (`Stepper.jump_load`)
-            st.jump_load(load)
-        patch.last_load = signature[0]
-        st.step(load, n_sub)
+        if self._accelerates and not np.array_equal(st.last_load, frame_load.first):
+            # the load the state is under is not the load at the interval's start: the load steps on
+            # there (a force already on at start_frame, from the rest state): the acceleration takes
+            # the jump (`Stepper.jump_load`), so the scheme starts from the consistent acceleration
+            st.jump_load(frame_load.first)
+        if frame_load.held:
+            st.step(frame_load.first, n_sub)
+        else:
+            st.march(frame_load.ends())
         work.counts["solves"] += n_sub
         work.counts["substeps"] = n_sub
+        load = frame_load.last
         q, v = st.displacement, st.velocity
         peak_q = float(np.abs(q).max())
         moves = float(np.abs(v).max()) * (1.0 / self.fps)
         if not needs_solve(load, mat.slopes):
             if max(peak_q, moves) <= REST_TOL * max(self._peak, peak_q):
                 st.reset()
-        elif moves <= SETTLE_TOL * peak_q:
+        elif signature is not None and moves <= SETTLE_TOL * peak_q:
             # refined from the state with the stepper's own factorization where that converges
             # (issue 16: a grid just built is not factorized twice); else the static stepper
             solves = st.solves
@@ -546,7 +562,7 @@ class Scene:
         st.reset()
         return st, made
 
-    def _plastic_flow(self, patch: _Patch, group: _Group, mat, load: np.ndarray) -> bool:
+    def _plastic_flow(self, patch: _Patch, group: _Group, mat) -> bool:
         """Creep over one frame interval (`proxygrid.scene.plastic`): the rest shape moves by the
         permanent part and the elastic state gives it up. True if anything flowed."""
         st, proxy = patch.stepper, patch.proxy
