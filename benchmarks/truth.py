@@ -89,7 +89,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -99,6 +98,8 @@ from typing import Any, Sequence
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+
+from .study_cap import plate_reference
 
 ROOT = Path(__file__).resolve().parents[1]
 MESHES = ROOT / ".." / "shared" / "meshes"
@@ -844,21 +845,6 @@ def cases(quick: bool = False) -> list[Case]:
         out.append(Case("bunny back (p1)", back.mesh, back.center, back.direction, back.magnitude, back.force_radius,
                         back.deform_radius, (0, 1, 2, 3), method="p1", note=back.note))
     return out
-
-
-def plate_reference():
-    """tests/_plate_reference.py (the analytic clamped cap), loaded by path: the tests are not a
-    package (as `benchmarks.study_cap` does)."""
-    import importlib.util
-
-    name = "_plate_reference"
-    if name in sys.modules:
-        return sys.modules[name]
-    spec = importlib.util.spec_from_file_location(name, ROOT / "tests" / "_plate_reference.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
 
 
 def _pct(x: float) -> str:
