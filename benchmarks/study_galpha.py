@@ -78,15 +78,20 @@ def run(scheme: str, substeps: int, rho_inf: float | None = None, change: str = 
     return out
 
 
-def modal_reference(frames: int = FRAMES) -> np.ndarray:
-    """The exact centre displacement of the space-discrete system at the ends of frames 1 to ``frames``."""
+def modes() -> tuple[np.ndarray, np.ndarray]:
+    """The space-discrete system's modes: their angular frequencies, and the centre's share of each
+    mode's static deflection under a pressure of 1 on every node."""
     st = Stepper((N, N, 1), H, MATERIAL, 1.0)
     lam, vecs = np.linalg.eigh(st.operator.K.toarray())
-    rho = MATERIAL.density
     g = vecs.T @ np.ones(st.unknowns)
-    omega = np.sqrt(lam / rho)
+    omega = np.sqrt(lam / MATERIAL.density)
     centre = int(np.flatnonzero(st.operator.index == CENTRE[0] * N + CENTRE[1])[0])
-    weight = vecs[centre] * g / lam  # the centre's share of each mode's static deflection
+    return omega, vecs[centre] * g / lam
+
+
+def modal_reference(frames: int = FRAMES) -> np.ndarray:
+    """The exact centre displacement of the space-discrete system at the ends of frames 1 to ``frames``."""
+    omega, weight = modes()
 
     def step_response(t: np.ndarray) -> np.ndarray:
         t = np.maximum(t, 0.0)[:, None]

@@ -68,7 +68,6 @@ import proxygrid as pg
 from proxygrid.pipeline.solve import make_stepper
 from proxygrid.pipeline.writeback import vertex_map
 from proxygrid.registry import DEFAULT_DT
-from solver import Stepper
 
 from . import study_galpha
 from ._common import fitted_order, orders, print_table, random_sheet
@@ -298,11 +297,7 @@ def keyed_release_reference() -> np.ndarray:
     """The exact centre displacement of the release test's grid (``study_galpha``) at the ends of its
     frames, under its keys as a Scene reads them now: 1 to frame 6, linear to 0 at frame 7."""
     g = study_galpha
-    st = Stepper((g.N, g.N, 1), g.H, g.MATERIAL, 1.0)
-    lam, vecs = np.linalg.eigh(st.operator.K.toarray())
-    omega = np.sqrt(lam / g.MATERIAL.density)
-    centre = int(np.flatnonzero(st.operator.index == g.CENTRE[0] * g.N + g.CENTRE[1])[0])
-    weight = vecs[centre] * (vecs.T @ np.ones(st.unknowns)) / lam
+    omega, weight = g.modes()
     t = np.arange(1, g.FRAMES + 1) / g.FPS
     off, width = g.LOAD_FRAMES / g.FPS, 1.0 / g.FPS
 
