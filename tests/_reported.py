@@ -17,7 +17,13 @@ def warned_as_reported(report) -> Iterator[None]:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         yield
+    assert [(w.category, str(w.message)) for w in caught] == [(ProxygridWarning, m) for m in said_once(report.warnings)]
+
+
+def said_once(notes) -> list[str]:
+    """The first message of each condition among ``notes`` (a report's warnings), in order: what is
+    warned once per call or per scene."""
     first_of_each: dict[str, str] = {}
-    for message in report.warnings:
+    for message in notes:
         first_of_each.setdefault(key_of(message), str(message))
-    assert [(w.category, str(w.message)) for w in caught] == [(ProxygridWarning, m) for m in first_of_each.values()]
+    return list(first_of_each.values())

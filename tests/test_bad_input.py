@@ -24,9 +24,8 @@ import pytest
 
 import proxygrid as pg
 from proxygrid.io import obj as obj_file
-from proxygrid._warn import key_of
 
-from _reported import warned_as_reported
+from _reported import said_once, warned_as_reported
 from proxygrid.cli.main import main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -237,8 +236,7 @@ def test_awkward_meshes_deform_or_report_the_piece_left_unmoved(name, tmp_path, 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         frames = list(pg.Scene((v, f), forces=[force], resolution=9, material=pg.Material(damping=2.0)).frames(1, 3))
-    said = {key_of(m): str(m) for m in reversed(report.warnings)}  # the first message of each condition
-    assert sorted(str(w.message) for w in caught) == sorted(said.values())  # the same, once a scene
+    assert sorted(str(w.message) for w in caught) == sorted(said_once(report.warnings))  # the same, once a scene
     assert all(np.isfinite(fr.vertices).all() and np.array_equal(fr.vertices[far], v[far]) for fr in frames)
     # and through the command line: exit 0, whole frames
     mesh = tmp_path / "sheet.obj"
