@@ -86,10 +86,11 @@ def test_locality_cracks_seams_and_flips(mesh):
 
 
 def test_readme_example_number():
-    """The README's Python example pushes spot in by about 0.0025 (mesh units)."""
+    """The README's Python example pushes spot in by about 0.0025 (mesh units): 0.0024191 (0.0024852 while the
+    load's edge counted whole nodes)."""
     mesh = load_mesh(MESHES / "spot.obj")
     force = Force(center=[0.0, 0.2, 0.6], direction=[0, 0, -1], magnitude=50.0, force_radius=0.1, deform_radius=0.3)
     from proxygrid import Material
 
     vertices = deform(mesh, [force], Material(b=1.0, c=2.0, d=1.0))
-    assert abs(np.abs(vertices - mesh.vertices).max() / 0.0024852 - 1) < 0.02
+    assert abs(np.abs(vertices - mesh.vertices).max() / 0.0024191 - 1) < 0.02

@@ -153,8 +153,10 @@ def test_bad_options_name_the_option(kwargs, words):
 
 
 def test_readme_scene_example(tmp_path):
-    """The Scene example of docs/guide.md, on the default scheme and substep: about 7.02e-04 left 20 frames after
-    the release, 282 solves (8.02e-04 while a frame's load was held over its substeps; 9.07e-04 before
+    """The Scene example of docs/guide.md, on the default scheme and substep: about 7.75e-04 left 20 frames after
+    the release (0.59 % of the push's peak 0.132), 282 solves (7.02e-04 while the load's edge counted whole nodes,
+    before the load took each node's part of the force's ball; 8.02e-04 while a frame's load was held over its
+    substeps; 9.07e-04 before
     issue 16: the moving force's padded flattening is reused, 8.22e-04, and the wake's older spheres are
     merged into a capsule; during the push they agree to 0.3 to 3 % of the peak; Newmark at 1/9600 s
     leaves 4.98e-4 (1.36e-3 before), a difference of 0.16 % of the push's peak)."""
@@ -166,7 +168,7 @@ def test_readme_scene_example(tmp_path):
     scene = pg.Scene(mesh, pg.Material(density=1.0, damping=6.0), [finger], fps=24)
     for frame in scene.frames(1, 48):
         pg.save_mesh(tmp_path / f"sheet.{frame.number:04d}.obj", mesh, frame.vertices)
-    assert abs(np.abs(frame.displacement).max() / 7.021e-04 - 1) < 0.02
+    assert abs(np.abs(frame.displacement).max() / 7.751e-04 - 1) < 0.02
     assert scene.summary()["solves"] == 282
     assert len(list(tmp_path.glob("sheet.*.obj"))) == 48
 

@@ -32,9 +32,10 @@ def line_weight(points: np.ndarray, a: np.ndarray, b: np.ndarray, radius: float)
     return np.where(np.isfinite(chord), chord, 0.0) / (2.0 * radius)
 
 
-def weight(state, node_rest: np.ndarray) -> np.ndarray:
+def weight(state, node_rest: np.ndarray, cells: bool = True) -> np.ndarray:
     """The length of the segment within the force radius of each node over 2 force_radius (1 over
-    the segment's middle, falling to 0 at the capsule's edge)."""
+    the segment's middle, falling to 0 at the capsule's edge). It is continuous across the edge
+    already, so ``cells`` (`point.weight`) changes nothing."""
     a, b = np.asarray(state.center, dtype=float), np.asarray(state.end, dtype=float)
     w = line_weight(node_rest, a, b, state.force_radius)
     return np.where(within(distance_to_segment(node_rest, a, b), state.force_radius), w, 0.0)

@@ -89,6 +89,10 @@ class ProxyGrid:
     #: kept from lifting them so a moving force's state is carried onto the grid without locating
     #: them again (`proxygrid.pipeline.writeback.onto_nodes`); None: locate them when asked.
     node_location: transfer.Location | None = None
+    #: How the edge of a force's ball meets the nodes (`ProxyGrid.load`): "cell", the part of each
+    #: node's cell within the force radius (sphere regions: the load's total is right to O(h^2)), or
+    #: "node", a node within it carries the whole pressure (the thesis's box, DESIGN.md step 5).
+    load_edge: str = "cell"
 
     @property
     def h(self) -> float:
@@ -105,16 +109,17 @@ class ProxyGrid:
 
     def load(self, forces: list[ForceState]) -> np.ndarray:
         """The (M, N, 3) pressure on the active nodes each force loads: magnitude times its kind's
-        weight (1 within the force radius; for a force along a segment the length of the segment
-        within the force radius over 2 force radius) along its kind's direction (``direction``, or
-        each node's own outward normal)."""
+        weight (the part of the node's cell within the force radius, `proxygrid.forces.point.coverage`,
+        or with ``load_edge`` "node" 1 within it; for a force along a segment the length of the
+        segment within the force radius over 2 force radius) along its kind's direction
+        (``direction``, or each node's own outward normal)."""
         m, n = self.grid.shape
         f = np.zeros((m, n, 3))
         for s in forces:
             if s.magnitude == 0:
                 continue
             kind = FORCE_KINDS[s.kind].module
-            weight = kind.weight(s, self.node_rest)
+            weight = kind.weight(s, self.node_rest, cells=self.load_edge == "cell")
             hit = self.active & (weight > 0)
             direction = kind.direction(s, self.node_normal)
             along = direction[hit] if np.ndim(direction) == 3 else direction
@@ -287,4 +292,5 @@ def build_grid(
         normal=flat.normal, method=flat.method, uv=flat.uv, piece=piece, edge=edge,
         node_normal=node_normal, lift_uv=flat.lift_uv, lift_faces=flat.lift_faces,
         lift_values=flat.lift_values, metric=metric, node_location=loc,
+        load_edge="node" if REGIONS[region].square else "cell",
     )
