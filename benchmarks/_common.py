@@ -259,3 +259,49 @@ def bunny_flat_site(candidates: int = 300, seed: int = 0):
     if normal @ (V[i] - V.mean(axis=0)) > 0:  # outward: push against it
         normal = -normal
     return V[i].copy(), normal, radius
+
+
+# ----------------------------------------------------------------- against the grid-free reference
+def welded_displacement(mesh, moved: np.ndarray) -> np.ndarray:
+    """(w, 3) the displacement of the welded vertices from ``deform``'s output (in the file's numbering)."""
+    out = np.zeros((len(mesh.welded_vertices), 3))
+    out[mesh.weld_index] = np.asarray(moved) - mesh.vertices
+    return out
+
+
+def along(displacement: np.ndarray, direction) -> np.ndarray:
+    """The displacement's component along the unit ``direction``: the plate's w (the load is
+    magnitude times direction, so this component solves the scalar plate and the others vanish)."""
+    d = np.asarray(direction, float)
+    return np.asarray(displacement) @ (d / np.linalg.norm(d))
+
+
+def errors_against(w: np.ndarray, ids: np.ndarray, ref_w: np.ndarray, ref_peak: float | None = None) -> dict:
+    """A field's error against a reference on the vertices ``ids`` (the region's, where the reference
+    is ``ref_w``): ``peak_error`` its value of largest magnitude over the reference's, minus 1, and
+    ``field_error`` the largest |w - ref_w| over the reference's peak (``ref_peak``, by default the
+    reference's value of largest magnitude on those vertices), as `benchmarks.truth.proxygrid_error`."""
+    on = np.asarray(w)[ids]
+    ref_w = np.asarray(ref_w, float)
+    sampled = float(ref_w[np.argmax(np.abs(ref_w))])
+    peak = sampled if ref_peak is None else float(ref_peak)
+    mine = float(on[np.argmax(np.abs(on))])
+    return {"peak_error": mine / peak - 1.0, "field_error": float(np.max(np.abs(on - ref_w)) / abs(peak))}
+
+
+@functools.lru_cache(maxsize=4)
+def bunny_truth(site: str, levels: tuple[int, ...]):
+    """`benchmarks.truth.truth` on the bunny (no subdivision) at "back" (`bunny_flat_site`) or "ear
+    tip" (`bunny_force_site`), magnitude 1, force radius a third of the deformation radius, along the
+    site's own direction (which only names the component w: the same vertices, centers and radii as
+    `benchmarks.truth.bunny_sites`'s "back" and "head top"). Cached: studies 5 and 7 share it."""
+    from .truth import truth
+
+    center, direction, radius = {"back": bunny_flat_site, "ear tip": bunny_force_site}[site]()
+    return truth(bunny(0), center, direction, 1.0, radius / 3, radius, levels=levels)
+
+
+def truth_levels(quick: bool) -> tuple[int, ...]:
+    """The reference's subdivision levels: (0, 1, 2), or (0, 1) in quick mode (no observed order: the
+    extrapolation at the nominal order, its uncertainty twice the last change)."""
+    return (0, 1) if quick else (0, 1, 2)

@@ -119,6 +119,14 @@ def test_libigl_comparison_is_sane(suite):
         assert decreasing(pg_errors) and pg_errors[-1] < 0.05, pg_errors
     assert max(res.key["bunny_back_difference"]) < 0.15, res.key
     assert all(0.85 < p < 1.15 for p in res.key["bunny_back_peak_ratio"]), res.key
+    # judged by the error against the grid-free reference (issue 28, item 5): on the back proxygrid
+    # is within DESIGN.md's 3 % of it and closer than libigl; every figure is there
+    back = res.key["bunny_errors"]["back"]
+    assert max(back["proxygrid_field_error"]) < 0.03 and max(map(abs, back["proxygrid_peak_error"])) < 0.03, back
+    assert all(p < g for p, g in zip(back["proxygrid_field_error"], back["libigl_field_error"], strict=True)), back
+    for errors in res.key["bunny_errors"].values():
+        assert all(math.isfinite(e) and abs(e) < 1.0 for v in errors.values() for e in v), errors
+    assert "grid-free reference" in res.key["bunny_verdict"]
 
 
 def test_transfer_is_second_order_and_resolution_independent(suite):
@@ -137,6 +145,10 @@ def test_speed_figures_run_and_are_sane(suite):
     key = res.key
     assert key["density_finite"] and key["in_time_finite"], key
     assert key["density_peak_spread"] < 0.05, key
+    # against the grid-free reference (at the bunny's own vertices): the same error at each density
+    errors = key["density_field_error"]
+    assert all(math.isfinite(e) and 0 <= e < 1.0 for e in errors) and max(errors) - min(errors) < 0.02, key
+    assert all(math.isfinite(e) for e in key["density_peak_error"]), key
     assert all(p > 0 for p in key["in_time_peaks"]), key
     assert key["held_fps"] > 0 and key["moving_fps"] > 0 and key["moving_growth"] > 0, key
     assert [r["subdivisions"] for r in res.tables["density"]] == [0, 1]
@@ -144,11 +156,18 @@ def test_speed_figures_run_and_are_sane(suite):
 
 
 def test_lattice_figures_run_and_are_sane(suite):
-    """Study 7b (issue 16): on a dense cap the lattice map's deform is the full map's to within 1 % of
-    the peak at every density (their speed is not checked)."""
+    """Study 7b (issue 16): on a dense cap both maps' dents are within 0.3 % of the exact clamped cap's
+    (issue 28, item 5: judged against the reference; measured 1.57e-3 and 1.45e-3 / 1.66e-3 of the peak,
+    field, lattice / full, on the two quick sheets), the lattice map's error within 10 % of the full
+    LSCM's, and the two dents within 1 % of each other (their speed is not checked)."""
     rows = suite[0]["lattice"].tables["lattice"]
     assert [r["vertices"] for r in rows] == [121**2, 181**2]
-    assert all(r["gap_of_peak"] < 0.01 and r["region_vertices"] > 0 for r in rows), rows
+    for r in rows:
+        for m in ("lattice", "full"):
+            assert abs(r[f"{m}_peak_error"]) < 0.003 and r[f"{m}_field_error"] < 0.003, r
+        assert r["lattice_field_error"] <= 1.1 * r["full_field_error"], r
+    assert "as accurate as" in suite[0]["lattice"].key["verdict"]
+    assert all(r["difference"] < 0.01 and r["region_vertices"] > 0 for r in rows), rows
     assert all(r["lattice_ms"] > 0 and r["full_ms"] > 0 for r in rows), rows
 
 
