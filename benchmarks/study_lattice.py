@@ -34,11 +34,13 @@ references agree.
 Measured (full mode, 34 s; main after each node took the part of its cell inside the force's ball,
 one BLAS thread, a shared two-core machine: the times are noisy, the errors not):
 
-    mesh vertices  region   lattice ms (projection)  full ms (projection)  peak (field) error: lattice  full                difference  gap
-     14,641          7,415    110 (58) not used         108 (57)              1.46e-3 (1.57e-3)   1.46e-3 (1.57e-3)   0           6.2e-5
-     58,081         29,678    170 (82)                  348 (260)             1.04e-3 (1.08e-3)   1.70e-3 (1.70e-3)   6.6e-4      1.6e-5
-    130,321         66,736    328 (181)                 820 (673)             4.95e-4 (1.10e-3)   1.71e-3 (1.71e-3)   1.2e-3      7.1e-6
-    231,361        118,662    595 (354)                1617 (1380)            2.66e-4 (1.24e-3)   1.74e-3 (1.74e-3)   1.5e-3      4.0e-6
+    mesh vertices  region   lattice ms (proj.)  full ms (proj.)  peak (field) error: lattice  full               gap
+     14,641          7,415    110 (58) not used    108 (57)         1.46e-3 (1.57e-3)   1.46e-3 (1.57e-3)   6.2e-5
+     58,081         29,678    170 (82)             348 (260)        1.04e-3 (1.08e-3)   1.70e-3 (1.70e-3)   1.6e-5
+    130,321         66,736    328 (181)            820 (673)        4.95e-4 (1.10e-3)   1.71e-3 (1.71e-3)   7.1e-6
+    231,361        118,662    595 (354)           1617 (1380)       2.66e-4 (1.24e-3)   1.74e-3 (1.74e-3)   4.0e-6
+
+(the two maps' ``difference``: 0, 6.6e-4, 1.2e-3, 1.5e-3 of the peak.)
 
 Judged by that error, the lattice map is as accurate as the full LSCM or more at every density (0.64
 to 1.00 times its field error), and the whole call 2.0 to 2.7 times faster where it is used: the old
