@@ -13,12 +13,13 @@ A one-step reach onto a fixed node reads 0; a two-step reach across a fixed neig
 ghost ``q[p] - 2 h s n`` mirrored through it, with s = su0, su1, sv0, sv1 toward -u, +u, -v, +v and
 n the normal: every edge of the active region is clamped, with the given slope across it.
 
-Curved edge (optional, ``edge=``): an (M, N, 8) array of the fraction theta in (0, 1] of a step from
-each boundary node to where the edge crosses each stencil ray (-u, +u, -v, +v, then the diagonals
--u-v, -u+v, +u-v, +u+v). Reads beyond the edge are then polynomial ghosts through q = 0 and zero slope
-at the true edge (``solver.curved_edge``), second order where the staircase is first; K is then not
-symmetric. theta = 1 everywhere is the rule above, bit for bit. ``edge_fractions_ellipse`` (and
-``edge_fractions_circle``) make the mask and the fractions of an ellipse (a disc).
+Curved edge (optional, ``edge=``): an (M, N, 8) (or, with the knight rays, (M, N, 16)) array of the
+fraction theta in (0, 1] of a step from each boundary node to where the edge crosses each stencil ray
+(-u, +u, -v, +v, then the diagonals -u-v, -u+v, +u-v, +u+v). Reads beyond the edge are then polynomial
+ghosts through q = 0 and zero slope at the true edge (``solver.curved_edge``), second order where the
+staircase is first; K is then not symmetric. theta = 1 everywhere is the rule above, bit for bit.
+``edge_fractions_ellipse`` (and ``edge_fractions_circle``) make the mask and the fractions of an ellipse
+(a disc).
 
 Surface metric (optional, ``metric=``): on a curved piece (u, v) is a flattening, and the grid carries
 the surface's first fundamental form g (from the map's Jacobian). ``Metric`` holds
@@ -33,8 +34,9 @@ extrapolates); ``metric_from_nodes(g11, g22, det)`` averages node values to the 
 on the same 13 points: for b = d = D, c = 2 D it is D (Laplace-Beltrami)^2, for anisotropic b, c, d
 the u and v directions are the grid's with lengths measured on the surface. With the cross term
 ``sqrt g g^12`` (``Metric.a_uv``, a map with shear) the u and v operators each take half of it and the
-stencil grows to 5 x 5; its clamping at a curved edge is then first order (the default maps are
-conformal: g_12 -> 0). Ghosts, slopes
+stencil grows to 5 x 5; its clamping at a curved edge is second order given an (M, N, 16) edge
+(the knight rays ``KNIGHTS`` too: ``EDGE_RAYS``; ``edge_fractions_ellipse(..., knights=True)``), first
+order with an 8-ray one. Ghosts, slopes
 and the curved edge read with each row's own weights; the slopes stay per unit of grid length. The
 load, density and damping are per unit surface area (mass and damping stay the identity shift); K is
 not symmetric, ``diag(sqrt g) K`` is (plain rule). g = I (``Metric.identity``) gives the flat K bit
@@ -59,7 +61,7 @@ Only numpy and scipy are imported.
 from ._errors import SolverError
 from .coefficients import Coefficients
 from .footprint import SolverMemoryError
-from .curved_edge import RAYS, EdgeFractions, edge_fractions_circle, edge_fractions_ellipse
+from .curved_edge import EDGE_RAYS, KNIGHTS, RAYS, EdgeFractions, edge_fractions_circle, edge_fractions_ellipse
 from .metric import Metric, metric_from_nodes
 from .operators import Operator, assemble, full_grid_operator
 from .schemes import DEFAULT_RHO_INF, SCHEMES
@@ -68,7 +70,9 @@ from .stepper import Stepper, static_solve
 __all__ = [
     "Coefficients",
     "DEFAULT_RHO_INF",
+    "EDGE_RAYS",
     "EdgeFractions",
+    "KNIGHTS",
     "Metric",
     "Operator",
     "RAYS",

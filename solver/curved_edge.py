@@ -1,8 +1,8 @@
 """A clamped edge that crosses the grid between nodes: where it is, and the ghosts that clamp it there.
 
-The edge is described per node and per stencil arm: ``edge[i, j, r]`` is the fraction theta in (0, 1]
-of the arm's step from the active node (i, j) to where the edge crosses ray r, for every ray whose
-first node is fixed (NaN or anything elsewhere: not read). The eight rays, in this order, are
+The edge is described per node and per stencil arm: ``edge[i, j, r]`` (r < 8; 8 to 15 below) is the
+fraction theta in (0, 1] of the arm's step from the active node (i, j) to where the edge crosses
+ray r, for every ray whose first node is fixed (NaN or anything elsewhere: not read). The eight rays, in this order, are
 ``RAYS``: -u, +u, -v, +v (one grid step h) and the diagonals -u-v, -u+v, +u-v, +u+v (one diagonal step
 h sqrt 2; theta is a fraction of that step). theta = 1 puts the edge on the fixed neighbour: the plain
 rule of DESIGN.md.
@@ -28,6 +28,14 @@ ghost does on a straight edge. At theta = 1 the ghosts are 0 one step on and the
 on: the plain rule is the case theta = 1, bit for bit (only rows with a theta < 1 are touched), and
 the ghosts are continuous in theta.
 
+With a metric's cross term (``solver.metric``: a 5 x 5 stencil) a row also reaches (2, 2) and the
+knight nodes (2, 1), (1, 2) (``CROSS_REACHES``); onto a fixed node beyond the edge those read a ghost
+along the line to it, from the clamp on that line (``cross_edge_correction``): the far diagonal from
+the diagonal ray's theta, the knights from ``edge[..., 8:]`` of a 16-ray edge (``EDGE_RAYS``: theta a
+fraction of the knight step), by the back quadratic through the node behind on the line (the knights'
+weights take either sign, so they stay off the diagonal). An 8-ray edge leaves the knights to the plain
+rule (first order with a real shear).
+
 Ghosts differ from row to row, so K is not symmetric where theta < 1. Its eigenvalues have positive
 real parts in every case tested (discs and ellipses with random centres, -2 sqrt(bd) < c <= 30 sqrt(bd));
 the sparse LU (with partial pivoting) solves it as it is.
@@ -48,6 +56,12 @@ from .metric import Reach
 #: The eight rays (di, dj) of ``edge[..., r]``: the four axis arms, then the four diagonals.
 RAYS = ((-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1))
 RAY_NAMES = ("-u", "+u", "-v", "+v", "-u-v", "-u+v", "+u-v", "+u+v")
+#: The knight steps of the cross term's reaches, ``edge[..., 8 + k]`` of a 16-ray edge: theta is a
+#: fraction of the step from A to A + KNIGHTS[k], given where that node is fixed (or off the grid).
+KNIGHTS = ((-2, -1), (-2, 1), (2, -1), (2, 1), (-1, -2), (-1, 2), (1, -2), (1, 2))
+#: Every ray of a 16-ray edge: the eight of the 13-point stencil, then the knights.
+EDGE_RAYS = RAYS + KNIGHTS
+EDGE_RAY_NAMES = RAY_NAMES + tuple(f"({di:+d},{dj:+d})" for di, dj in KNIGHTS)
 
 #: The front ghost one step on (used only with no node behind) takes theta as at least this.
 THETA_FRONT = 0.5
@@ -65,8 +79,9 @@ class EdgeFractions(NamedTuple):
     ----------
     active : (M, N) bool
         Nodes strictly inside the region.
-    edge : (M, N, 8) float
-        theta along each ray of ``RAYS`` where the ray's first node is fixed, NaN elsewhere.
+    edge : (M, N, 8) or (M, N, 16) float
+        theta along each ray of ``RAYS`` (and of ``KNIGHTS``) where the ray's first node is fixed,
+        NaN elsewhere.
     """
 
     active: np.ndarray
@@ -74,7 +89,7 @@ class EdgeFractions(NamedTuple):
 
 
 def edge_fractions_ellipse(
-    shape: tuple[int, int], h: float, center_uv: Any, radii: Any
+    shape: tuple[int, int], h: float, center_uv: Any, radii: Any, *, knights: bool = False
 ) -> EdgeFractions:
     """Active nodes and edge fractions of the axis-aligned ellipse ``((u-cu)/a)^2 + ((v-cv)/b)^2 < 1``.
 
@@ -89,6 +104,9 @@ def edge_fractions_ellipse(
         The centre (cu, cv).
     radii : float or (2,) float
         The semi-axes (a, b) along u and v (one number: a disc).
+    knights : bool
+        Also the eight knight rays (``EDGE_RAYS``: an (M, N, 16) edge), which the cross term of a
+        metric with shear reads (``solver.metric``).
 
     Returns
     -------
@@ -118,10 +136,12 @@ def edge_fractions_ellipse(
             f"center_uv={tuple(center)}, radii={tuple(ab)}: the region reaches the outer ring of the "
             f"{m} x {n} grid (h={h}); it must lie inside it"
         )
-    edge = np.full((m, n, len(RAYS)), np.nan)
+    rays = EDGE_RAYS if knights else RAYS
+    edge = np.full((m, n, len(rays)), np.nan)
     ii, jj = np.nonzero(active)
-    for r, (di, dj) in enumerate(RAYS):
-        crossing = ~active[ii + di, jj + dj]
+    held = np.pad(active, 2)  # off the grid: fixed
+    for r, (di, dj) in enumerate(rays):
+        crossing = ~held[ii + 2 + di, jj + 2 + dj]
         p, q = ii[crossing], jj[crossing]
         ex, ey = di * h / ab[0], dj * h / ab[1]
         # (x + t ex)^2 + (y + t ey)^2 = 1 for t in (0, 1]; c < 0 inside, so one positive root
@@ -141,30 +161,32 @@ def edge_fractions_circle(shape: tuple[int, int], h: float, center_uv: Any, radi
 
 
 def check_edge(edge: Any, mask: np.ndarray) -> np.ndarray | None:
-    """The (M, N, 8) float edge, checked where it is read (active node, fixed first node of the ray)."""
+    """The (M, N, 8) or (M, N, 16) float edge, checked where it is read (active node, fixed node at
+    the ray's first step; off the grid counts as fixed)."""
     if edge is None:
         return None
     m, n = mask.shape
     try:
         e = np.asarray(edge, dtype=float)
     except (TypeError, ValueError):
-        raise SolverError("edge: expected an (M, N, 8) array of numbers") from None
-    if e.shape != (m, n, len(RAYS)):
+        raise SolverError("edge: expected an (M, N, 8) or (M, N, 16) array of numbers") from None
+    if e.shape not in ((m, n, len(RAYS)), (m, n, len(EDGE_RAYS))):
         raise SolverError(
-            f"edge: expected shape {(m, n, len(RAYS))} (theta along the rays {', '.join(RAY_NAMES)}), "
-            f"got {e.shape}"
+            f"edge: expected shape {(m, n, len(RAYS))} (theta along the rays {', '.join(RAY_NAMES)}) or "
+            f"{(m, n, len(EDGE_RAYS))} (and the knight rays {', '.join(EDGE_RAY_NAMES[8:])}), got {e.shape}"
         )
     ii, jj = np.nonzero(mask)
-    for r, (di, dj) in enumerate(RAYS):
-        read = ~mask[ii + di, jj + dj]
+    held = np.pad(mask, 2)
+    for r, (di, dj) in enumerate(EDGE_RAYS[: e.shape[2]]):
+        read = ~held[ii + 2 + di, jj + 2 + dj]
         theta = e[ii[read], jj[read], r]
         bad = ~((theta > 0) & (theta <= 1))
         if bad.any():
             k = int(np.flatnonzero(bad)[0])
             i, j = int(ii[read][k]), int(jj[read][k])
             raise SolverError(
-                f"edge[{i}, {j}, {r}]={theta[k]!r}: the node's neighbour toward {RAY_NAMES[r]} is fixed, so "
-                f"theta must be in (0, 1] ({int(bad.sum())} such value(s))"
+                f"edge[{i}, {j}, {r}]={theta[k]!r}: the node's neighbour toward {EDGE_RAY_NAMES[r]} is fixed, "
+                f"so theta must be in (0, 1] ({int(bad.sum())} such value(s))"
             )
     return e
 
@@ -246,3 +268,77 @@ def edge_correction(
         (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(count, count)
     )
     return (corr / h**4).tocsr()
+
+
+#: The farther reaches of the cross term (beyond the 13-point stencil): the knights and the far diagonals.
+CROSS_REACHES = tuple(
+    (di, dj) for di in range(-2, 3) for dj in range(-2, 3) if max(abs(di), abs(dj)) == 2 and di and dj
+)
+
+
+def cross_edge_correction(
+    shape: tuple[int, int], h: float, mask: np.ndarray, edge: np.ndarray, reach: Reach
+) -> tuple[dict, sp.csr_matrix | None]:
+    """The curved-edge ghosts of the cross term's farther reaches (``CROSS_REACHES``).
+
+    A row A reaching a fixed node P = A + (di, dj) reads a ghost extrapolated along the line A -> P
+    from the clamp on it (q = 0 and zero slope along the line where it leaves the region):
+
+    - far diagonals (2, 2): with A + (1, 1) fixed, the front quadratic through A from A's diagonal
+      theta, ``q_A (2 - t)^2 / t^2`` (its weight, (b + c + d) a_uv^2 / 16-ish, is > 0: it adds to the
+      diagonal, as the axis two-step ghost does); with A + (1, 1) = C active, C's one-step ghost there,
+      the back quadratic through A, ``q_A (1 - t)^2 / (1 + t)^2`` with C's theta;
+    - knights (2, 1) (16-ray edges only): the back quadratic through B = A - (di, dj),
+      ``q_B (1 - s)^2 / (1 + s)^2``, s the knight theta; with B fixed, the front quadratic through A,
+      ``q_A (1 - s)^2 / s^2`` with s at least THETA_FRONT.
+
+    Only reaches whose theta is < 1 are touched (theta = 1 keeps the plain rule, `_cross_ghosts`).
+
+    Returns
+    -------
+    skip : dict
+        For each reach, the (n,) bool rows whose plain cross ghost this replaces.
+    correction : (n, n) csr_matrix or None
+        What the ghosts add to K (None when no reach is touched).
+    """
+    m, n = shape
+    held = np.pad(mask, 2)
+    local = np.full((m + 4, n + 4), -1, dtype=np.int64)
+    local[2:-2, 2:-2][mask] = np.arange(int(mask.sum()))
+    pad_edge = np.pad(edge, ((2, 2), (2, 2), (0, 0)), constant_values=np.nan)
+    ii, jj = np.nonzero(mask)
+    a = local[ii + 2, jj + 2]
+    skip, rows, cols, vals = {}, [], [], []
+    for di, dj in CROSS_REACHES:
+        fixed = ~held[ii + 2 + di, jj + 2 + dj]
+        pick = np.zeros(ii.size, dtype=bool)
+        if abs(di) == abs(dj):
+            si, sj = di // 2, dj // 2
+            r = RAYS.index((si, sj))
+            near = ~held[ii + 2 + si, jj + 2 + sj]
+            t_a = pad_edge[ii + 2, jj + 2, r]
+            t_c = pad_edge[ii + 2 + si, jj + 2 + sj, r]
+            t = np.maximum(np.where(near, t_a, t_c), THETA_MIN)
+            pick = fixed & (np.where(near, t_a, t_c) < 1)
+            front = (2 - t) ** 2 / t**2
+            back = (1 - t) ** 2 / (1 + t) ** 2
+            coef, col = np.where(near, front, back), a
+        elif edge.shape[2] == len(EDGE_RAYS):
+            s_raw = pad_edge[ii + 2, jj + 2, len(RAYS) + KNIGHTS.index((di, dj))]
+            pick = fixed & (s_raw < 1)
+            s = np.maximum(s_raw, THETA_MIN)
+            behind = local[ii + 2 - di, jj + 2 - dj]
+            sf = np.maximum(s, THETA_FRONT)
+            coef = np.where(behind >= 0, (1 - s) ** 2 / (1 + s) ** 2, (1 - sf) ** 2 / sf**2)
+            col = np.where(behind >= 0, behind, a)
+        skip[(di, dj)] = pick
+        if pick.any():
+            w = reach.weight(ii[pick], jj[pick], di, dj)
+            rows.append(a[pick])
+            cols.append(col[pick])
+            vals.append(w * coef[pick])
+    if not rows:
+        return skip, None
+    count = int(mask.sum())
+    corr = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(count, count))
+    return skip, (corr / h**4).tocsr()

@@ -25,9 +25,11 @@ the nodes (``Metric.a_uv``, optional: None is a diagonal g), is taken by central
 the four diagonals) and shared half and half: ``S_u = A_u + X/2``, ``S_v = A_v + X/2`` replace A_u and
 A_v below, so b = d = D, c = 2 D is still ``D Delta_s^2``. Its products read up to two steps along both
 axes (a 5 x 5 stencil); a reach of two steps along one axis onto a fixed node across a fixed line
-mirrors through it, as the axis reaches do, and the curved edge's ghosts are the 13-point ones, so with
-a curved edge and a real shear the clamping is first order (the conformal maps proxygrid uses by
-default have g_12 -> 0: second order).
+mirrors through it, as the axis reaches do. At a curved edge the farther reaches read ghosts along
+the line to the node from the clamp on it (``solver.curved_edge.cross_edge_correction``): the far
+diagonals from the diagonal rays' thetas, the knight reaches from a 16-ray edge's knight thetas, so the
+clamping stays second order with a real shear. (An 8-ray edge has no knight thetas: those reaches keep
+the mirror rule, first order.)
 
 ``diag(sqrt g) K`` is symmetric with the plain clamping rule (K itself is not); the sparse LU solves K
 as it is. The load, the density and the damping are per unit surface area (the PDE holds pointwise),

@@ -12,7 +12,8 @@ d_u)`` the conservative three-point rule (``sqrt g g^11`` sampled at the half-st
 likewise; it is the composition of the two second differences (there is no five-point piece to
 assemble directly once the coefficients vary) and reads the same 13 points. With the cross term
 ``sqrt g g^12`` (``solver.metric``) the stencil grows to 5 x 5, and its farther reaches mirror across a
-fixed line (`_cross_ghosts`). The
+fixed line (`_cross_ghosts`), or, at a curved edge, read ghosts from the clamp on the line to them
+(``solver.curved_edge.cross_edge_correction``). The
 clamping is the same rule with each row's own weights: a row reading a ghost two steps across a fixed
 neighbour adds its entry there (b/h^4 or d/h^4 on the flat grid) to its diagonal, and the slope term
 is that entry times ``2 h s n``. Without a metric (or with g = I) K is the flat one bit for bit.
@@ -26,7 +27,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .coefficients import Coefficients
-from .curved_edge import check_edge, edge_correction
+from .curved_edge import CROSS_REACHES, check_edge, cross_edge_correction, edge_correction
 from .metric import Metric, Reach, check_metric, padded_index, padded_operator
 
 #: The four sides in the order of the slopes (su0, su1, sv0, sv1): (axis, step).
@@ -111,9 +112,10 @@ def assemble(
     coefficients : Coefficients
     mask : (M, N) bool
         Active nodes; the outer ring must be inactive (checked by the caller).
-    edge : (M, N, 8) float, optional
-        Where a curved clamped edge crosses the stencil rays (see ``solver.curved_edge``): theta in
-        (0, 1] wherever a ray's first node is fixed. None (or theta = 1 everywhere) is the plain rule.
+    edge : (M, N, 8) or (M, N, 16) float, optional
+        Where a curved clamped edge crosses the stencil rays (see ``solver.curved_edge``; the knight
+        rays too, read by a metric's cross term): theta in (0, 1] wherever a ray's first node is
+        fixed. None (or theta = 1 everywhere) is the plain rule.
     metric : Metric, optional
         The surface's metric on the grid (``solver.metric``): K is then the surface operator, the
         ghosts read with each row's own weights. None (or ``Metric.identity``) is the flat stencil.
@@ -146,7 +148,10 @@ def assemble(
     ghosts, weights, mirror = _mirror_ghosts(mask, ii, jj, local, reach, h)
     k = (k + mirror).tocsr()
     if metric is not None and metric.a_uv is not None:
-        k = (k + _cross_ghosts(mask, ii, jj, local, reach, h)).tocsr()
+        skip, cross = ({}, None) if edge is None else cross_edge_correction((m, n), h, mask, edge, reach)
+        k = (k + _cross_ghosts(mask, ii, jj, local, reach, h, skip)).tocsr()
+        if cross is not None:
+            k = (k + cross).tocsr()
     if edge is not None:
         curved = edge_correction((m, n), h, coefficients, mask, edge, reach=reach)
         if curved is not None:
@@ -192,19 +197,15 @@ def _mirror_ghosts(
     return ghosts, weights, (sp.diags(diag) + correction).tocsr()
 
 
-#: The farther reaches of the cross term (beyond the 13-point stencil).
-CROSS_REACHES = tuple(
-    (di, dj) for di in range(-2, 3) for dj in range(-2, 3) if max(abs(di), abs(dj)) == 2 and di and dj
-)
-
-
 def _cross_ghosts(
-    mask: np.ndarray, ii: np.ndarray, jj: np.ndarray, local: np.ndarray, reach: Reach, h: float
+    mask: np.ndarray, ii: np.ndarray, jj: np.ndarray, local: np.ndarray, reach: Reach, h: float,
+    skip: dict | None = None,
 ) -> sp.csr_matrix:
     """The mirror ghosts of the cross term's farther reaches (2 steps along one axis, 1 or 2 along the
     other): a reach of two steps along u onto a fixed node, across a fixed node, reads the node
     mirrored through that line, (i, j + dj) (and along v likewise), as the plain rule mirrors the
-    axis reaches; otherwise a fixed node reads 0."""
+    axis reaches; otherwise a fixed node reads 0. Rows in ``skip[(di, dj)]`` (a curved edge's
+    ghosts instead, `solver.curved_edge.cross_edge_correction`) are left out."""
     m, n = mask.shape
     rows, cols, vals = [], [], []
     for di, dj in CROSS_REACHES:
@@ -212,6 +213,8 @@ def _cross_ghosts(
         i2, j2 = ii + di, jj + dj
         ok = (i2 >= 0) & (i2 < m) & (j2 >= 0) & (j2 < n)
         fixed = ~ok | ~mask[np.clip(i2, 0, m - 1), np.clip(j2, 0, n - 1)]  # beyond the grid: fixed
+        if skip and (di, dj) in skip:
+            fixed = fixed & ~skip[(di, dj)]
         su, sv = int(np.sign(di)), int(np.sign(dj))
         across_u = fixed & (abs(di) == 2) & ~mask[ii + su, np.clip(jj + dj, 0, n - 1)]
         across_v = fixed & ~across_u & (abs(dj) == 2) & ~mask[np.clip(ii + di, 0, m - 1), jj + sv]

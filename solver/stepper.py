@@ -75,7 +75,7 @@ class Stepper:
         "sparse" factorizes once per (coefficients, dt) and reuses the factorization for every step
         and all k components at once; "dense" rebuilds and solves the dense system at every step (the
         thesis's way, kept for comparison).
-    edge : (M, N, 8) float, optional
+    edge : (M, N, 8) or (M, N, 16) float, optional
         Where a curved clamped edge really is: theta along each stencil ray of every active node whose
         neighbour on that ray is fixed (``solver.curved_edge``; ``edge_fractions_ellipse`` makes it).
         None is the plain rule. Not combined with nonzero slopes. K is then not symmetric; the energy
@@ -502,7 +502,7 @@ def static_solve(
         Needed when a slope is nonzero.
     active : (M, N) bool, optional
         Unknown nodes (None: every inner node).
-    edge : (M, N, 8) float, optional
+    edge : (M, N, 8) or (M, N, 16) float, optional
         Where a curved clamped edge really is (see ``Stepper``); None is the plain rule.
     metric : Metric, optional
         The surface's metric on the grid (see ``Stepper``); None is the flat grid.

@@ -81,13 +81,15 @@ def test_a_flat_piece_has_no_metric_and_a_curved_one_has():
 
 def test_the_planar_map_converges_to_the_same_dent(sphere):
     # The planar projection shears a cap (g_12 != 0): the metric's cross term makes it the surface's
-    # plate too; its clamping at the curved rim is first order there (docs/solver.md).
+    # plate too; its clamping at the curved rim is second order (docs/solver.md, the knight rays): on the
+    # 60 deg cap 1.27 % / 0.40 % off at 65 / 129 nodes, ratio 3.2 (4.90 / 2.74 %, ratio 1.79, while its
+    # clamping read the cross term's farther reaches by the plain rule).
     near = cap_row(sphere, 30, "planar", 65)
     coarse, fine = (cap_row(sphere, 60, "planar", n) for n in (65, 129))
     print(f"planar: 30 deg cap peak {near['peak']:.4f}; 60 deg cap peak error {abs(coarse['peak'] - 1):.4f} at 65 "
           f"nodes, {abs(fine['peak'] - 1):.4f} at 129")
     assert abs(near["peak"] - 1) < 0.015 and near["field"] < 0.015
-    assert 1.6 < abs(coarse["peak"] - 1) / abs(fine["peak"] - 1) < 2.6 and abs(fine["peak"] - 1) < 0.035
+    assert 2.6 < abs(coarse["peak"] - 1) / abs(fine["peak"] - 1) < 4.5 and abs(fine["peak"] - 1) < 0.006
 
 
 def test_the_curved_dent_does_not_depend_on_the_mesh_units():

@@ -57,10 +57,12 @@ class ProxyGrid:
     uv : (p, 2) float
         The piece's vertices in (u,v).
     piece : Piece
-    edge : (M, N, 8) float or None
+    edge : (M, N, 8) or (M, N, 16) float or None
         Where the region's edge really is (sphere regions): for an active node and each stencil ray
-        of ``solver.RAYS`` whose first node is fixed, the fraction of the step at which the surface
-        leaves the sphere (NaN elsewhere); None for the box. ``solver`` clamps at that true edge.
+        of ``solver.RAYS`` (and, where the metric has a cross term, the knight steps of
+        ``solver.EDGE_RAYS``) whose first node is fixed, the
+        fraction of the step at which the surface leaves the sphere (NaN elsewhere); None for the box.
+        ``solver`` clamps at that true edge.
     node_normal : (M, N, 3) float
         Each node's outward unit normal (the mesh's area-weighted vertex normals, in its winding,
         interpolated at the node; NaN off the patch): the direction of a "radial" force's load.
@@ -286,7 +288,8 @@ def build_grid(
         if cut.split is not None:
             active = _hold_small_loops(active, cut.split, border, flat.lift_uv, grid)
         moved_local = np.flatnonzero(piece.inside)
-        edge = edge_fractions(rest, active, _lift_for_edges(grid, cut, flat, border), cut.shapes)
+        edge = edge_fractions(rest, active, _lift_for_edges(grid, cut, flat, border), cut.shapes,
+                              knights=metric is not None and metric.a_uv is not None)
     return ProxyGrid(
         grid=grid, active=active, node_rest=rest, moved=piece.vertices[moved_local], W=None,
         normal=flat.normal, method=flat.method, uv=flat.uv, piece=piece, edge=edge,

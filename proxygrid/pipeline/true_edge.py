@@ -40,19 +40,22 @@ class Lift(NamedTuple):
     n_real: int
 
 
-def edge_fractions(rest: np.ndarray, active: np.ndarray, lift: Lift, shapes) -> np.ndarray:
+def edge_fractions(rest: np.ndarray, active: np.ndarray, lift: Lift, shapes, knights: bool = True) -> np.ndarray:
     """Where the surface leaves the region along each stencil ray from an active node (issue 8).
 
-    For an active node A and a ray of ``solver.RAYS`` whose first node B is fixed, theta in (0, 1]
+    For an active node A and a ray of ``solver.EDGE_RAYS`` (the eight of the 13-point stencil, then
+    the knight steps the cross term of a sheared map reads) whose node B is fixed, theta in (0, 1]
     is the fraction of the step from A to B at which the surface leaves the region. Where B lies on
     the patch, that is where the chord from A's rest position to B's leaves the shapes (spheres or
     capsules) that hold A (`shapes.chord_exits`: the largest exit among them, so the union's edge). Where B lies off the
-    patch, the step is followed in (u,v) to where it leaves the surface or the region, whichever
-    comes first (`_surface_exits`): so a hole in the mesh, or its border, inside the sphere clamps
-    where the surface really ends. ``lift`` describes the patch (`Lift`).
-    Where no exit is found theta is 1: the plain rule, clamped at B. NaN elsewhere (never read).
+    patch (or, a knight step, off the grid), the step is followed in (u,v) to where it leaves the
+    surface or the region, whichever comes first (`_surface_exits`): so a hole in the mesh, or its
+    border, inside the sphere clamps where the surface really ends. ``lift`` describes the patch
+    (`Lift`). Where no exit is found theta is 1: the plain rule, clamped at B. NaN elsewhere (never
+    read). Returns the (M, N, 16) edge; with ``knights=False`` (a map without shear, whose operator
+    reads no knight step) the (M, N, 8) one, the same values on those rays.
     """
-    from solver import RAYS
+    from solver import EDGE_RAYS, RAYS
 
     node_uv = lift.node_uv
 
@@ -60,20 +63,30 @@ def edge_fractions(rest: np.ndarray, active: np.ndarray, lift: Lift, shapes) -> 
         return chord_exits(a0, d0, shapes)
 
     m, n = active.shape
-    edge = np.full((m, n, len(RAYS)), np.nan)
+    rays = np.array(EDGE_RAYS if knights else RAYS)
+    edge = np.full((m, n, len(rays)), np.nan)
     ii, jj = np.nonzero(active)
-    rays = np.array(RAYS)
-    # every (active node, ray) whose first node is fixed, all rays at once
-    k, r = np.nonzero(~active[ii[:, None] + rays[:, 0], jj[:, None] + rays[:, 1]])
+    held = np.pad(active, 2)  # off the grid: fixed
+    # every (active node, ray) whose node B is fixed, all rays at once
+    k, r = np.nonzero(~held[ii[:, None] + 2 + rays[:, 0], jj[:, None] + 2 + rays[:, 1]])
     p, q = ii[k], jj[k]
     pb, qb = p + rays[r, 0], q + rays[r, 1]
-    a, b = rest[p, q], rest[pb, qb]
+    on_grid = (pb >= 0) & (pb < m) & (qb >= 0) & (qb < n)
+    h = node_uv[1, 0, 0] - node_uv[0, 0, 0] if m > 1 else 1.0
+    uv_a = node_uv[p, q]
+    uv_b = uv_a + h * rays[r].astype(float)  # off the grid; on it, the nodes' own (u,v)
+    uv_b[on_grid] = node_uv[pb[on_grid], qb[on_grid]]
+    a = rest[p, q]
+    b = np.full_like(a, np.nan)
+    b[on_grid] = rest[pb[on_grid], qb[on_grid]]
+    if not on_grid.all():
+        b[~on_grid] = lift.to_rest(uv_b[~on_grid])
     off = ~np.isfinite(b).all(axis=1)
     theta = np.ones(len(a))
     on = ~off
     theta[on] = region_exit(a[on], b[on] - a[on])
     if off.any():
-        theta[off] = _surface_exits(node_uv[p[off], q[off]], node_uv[pb[off], qb[off]], a[off], lift, region_exit)
+        theta[off] = _surface_exits(uv_a[off], uv_b[off], a[off], lift, region_exit)
     theta = np.where(np.isfinite(theta), theta, 1.0)
     edge[p, q, r] = np.clip(theta, EDGE_FRACTION_MIN, 1.0)
     return edge
