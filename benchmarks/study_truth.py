@@ -59,9 +59,9 @@ more than 0.5 %, fewer than 4 median edges across R, warnings (all of them in th
 Output: the tables on stdout; ``--markdown FILE`` the same; ``--json FILE`` every number; ``--plot
 [FILE]`` |peak error| against resolution, a panel per mesh, a line per site (conformal solid, planar
 dashed, boundary-first dash-dotted; default docs/bench/study_truth.png). Files are written atomically.
-The full run (37 sites, 333 deforms) took 9.6 min on two cores (19 min, 4.5 of them the references,
-with another test run on them). Without fallback 18 of 65 (site, map) pairs met the must-show; with
-the conformal map 8 of 27: the bunny's back, spot's snout and hoof, the teapot's handle joint, rim and
+The full run (37 sites, 333 deforms) took 3.9 min on two cores with one BLAS thread (9.6 to 19 min
+with other work on them). Without fallback 19 of 65 (site, map) pairs met the must-show; with the
+conformal map 8 of 27: the bunny's back, spot's snout and hoof, the teapot's handle joint, rim and
 bottom, and one random site on each of the bunny and the teapot.
 """
 
