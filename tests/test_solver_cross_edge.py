@@ -151,3 +151,22 @@ def test_the_planar_map_on_a_spherical_cap(icosphere, chord, fchord):
         assert low < errors[n] < high
     if chord > 1:
         assert 1.6 < errors[33] / errors[65] < 2.6  # converging, not drifting
+
+
+@pytest.mark.parametrize("projection, rays", [("conformal", 8), ("boundary-first", 8), ("planar", 16)])
+def test_the_pipeline_finds_knight_rays_only_for_a_map_with_shear(icosphere, projection, rays):
+    """A conformal map's operator reads no knight step: its grid keeps the 8-ray edge (and the same K, bit
+    for bit); the planar map's cross term reads them, and its grid carries all 16."""
+    import proxygrid as pg
+
+    v0 = icosphere.vertices[0]
+    report = pg.DeformReport()
+    pg.deform(icosphere, [pg.Force(v0, -v0, 1.0, 0.4, 0.8)], resolution=33, projection=projection, report=report)
+    (grid,) = report.grids
+    assert grid.method == projection
+    assert grid.edge.shape == (*grid.shape, rays)
+    assert (grid.metric.a_uv is not None) == (rays == 16)
+    knights = grid.edge[..., 8:].ravel()
+    knights = knights[np.isfinite(knights)]  # where a knight step from an active node lands on a fixed one
+    assert (knights.size > 0) == (rays == 16)
+    assert np.all((knights > 0) & (knights <= 1))
