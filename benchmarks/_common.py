@@ -283,10 +283,14 @@ def errors_against(w: np.ndarray, ids: np.ndarray, ref_w: np.ndarray, ref_peak: 
     reference's value of largest magnitude on those vertices), as `benchmarks.truth.proxygrid_error`."""
     on = np.asarray(w)[ids]
     ref_w = np.asarray(ref_w, float)
-    sampled = float(ref_w[np.argmax(np.abs(ref_w))])
-    peak = sampled if ref_peak is None else float(ref_peak)
-    mine = float(on[np.argmax(np.abs(on))])
-    return {"peak_error": mine / peak - 1.0, "field_error": float(np.max(np.abs(on - ref_w)) / abs(peak))}
+    peak = signed_peak(ref_w) if ref_peak is None else float(ref_peak)
+    return {"peak_error": signed_peak(on) / peak - 1.0, "field_error": float(np.max(np.abs(on - ref_w)) / abs(peak))}
+
+
+def signed_peak(values: np.ndarray) -> float:
+    """The value of largest magnitude, with its sign (0 for none)."""
+    values = np.asarray(values)
+    return float(values[np.argmax(np.abs(values))]) if values.size else 0.0
 
 
 @functools.lru_cache(maxsize=4)

@@ -72,7 +72,8 @@ from proxygrid.pipeline.select import prepared
 from solver import Coefficients, static_solve
 
 from ._common import (StudyResult, along, best_of, bunny, bunny_flat_site, bunny_force_site, bunny_truth,
-                      errors_against, have_bunny, print_table, random_sheet, save_figure, truth_levels, write_csv)
+                      errors_against, have_bunny, print_table, random_sheet, save_figure, truth_levels,
+                      welded_displacement, write_csv)
 
 STATIC = Coefficients(1.0, 2.0, 1.0, density=0.0, damping=0.0)
 
@@ -134,8 +135,7 @@ def pg_static(mesh, center, direction, magnitude, force_radius, radius, resoluti
         t0 = time.perf_counter()
         verts = pg.deform(mesh, [force], resolution=resolution, projection=projection, report=report)
         total = time.perf_counter() - t0
-    w = np.zeros((len(mesh.welded_vertices), 3))
-    w[mesh.weld_index] = verts - mesh.vertices
+    w = welded_displacement(mesh, verts)
     g = report.grids[0]
     load = g.load([force.at(1.0)])
     edge = g.edge_for((0, 0, 0, 0)) if hasattr(g, "edge_for") else None  # the true edge, where the grid has one

@@ -80,6 +80,7 @@ import numpy as np
 from scipy.sparse import coo_matrix, csgraph
 
 from . import truth as tr
+from ._common import along, errors_against, welded_displacement
 
 ROOT = Path(__file__).resolve().parents[1]
 MESHES = ROOT / ".." / "shared" / "meshes"
@@ -321,12 +322,10 @@ def run_one(mesh: Any, site: Site, ref: tr.Truth, projection: str, resolution: i
         warnings.simplefilter("always", pg.ProxygridWarning)
         moved = pg.deform(mesh, [force], resolution=resolution, projection=projection, report=report)
     seconds = time.perf_counter() - t0
-    disp = np.zeros((len(mesh.welded_vertices), 3))
-    disp[mesh.weld_index] = moved - mesh.vertices
-    w = disp[ref.vertices] @ (site.direction / np.linalg.norm(site.direction))
-    peak = float(w[np.argmax(np.abs(w))]) if w.size else 0.0
-    out = dict(projection=projection, resolution=resolution, peak=peak / ref.peak - 1.0,
-               field=float(np.max(np.abs(w - ref.extrapolated)) / abs(ref.peak)), seconds=seconds,
+    e = errors_against(along(welded_displacement(mesh, moved), site.direction), ref.vertices, ref.extrapolated,
+                       ref.peak)
+    out = dict(projection=projection, resolution=resolution, peak=e["peak_error"], field=e["field_error"],
+               seconds=seconds,
                grids=len(report.grids), method=None, active=0, disc=math.nan, active_over_disc=math.nan,
                scale_ratio=math.nan, scale_spread=math.nan, warnings=list(report.warnings),
                followed=list(report.followed))

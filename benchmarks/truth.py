@@ -99,6 +99,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from ._common import along, errors_against, signed_peak, welded_displacement
 from .study_cap import plate_reference
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -603,10 +604,6 @@ def extrapolate(peaks: np.ndarray, fields: np.ndarray, nominal: float = 2.0) -> 
                 field_uncertainty=float(func))
 
 
-def _signed_peak(values: np.ndarray) -> float:
-    return float(values[np.argmax(np.abs(values))]) if values.size else 0.0
-
-
 # ------------------------------------------------------------------ the reference
 def truth(mesh: Any, center, direction, magnitude: float, force_radius: float, deform_radius: float,
           levels: Sequence[int] = (0, 1, 2), material: Sequence[float] = (1.0, 2.0, 1.0),
@@ -668,7 +665,7 @@ def truth(mesh: Any, center, direction, magnitude: float, force_radius: float, d
         sizes.append(dict(level=k, vertices=len(Xc), faces=len(Pc), unknowns=unknowns))
         seconds.append(dict(level=k, build=t1 - t0, solve=t2 - t1))
     fields = np.array(fields)
-    peaks = np.array([_signed_peak(f) for f in fields])
+    peaks = np.array([signed_peak(f) for f in fields])
     ex = extrapolate(peaks, fields, _NOMINAL_ORDER[method])
     ids = verts[moving]
     at = int(np.argmax(np.abs(fields[-1]))) if ids.size else 0
@@ -690,10 +687,8 @@ def proxygrid_field(mesh: Any, center, direction, magnitude, force_radius, defor
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", pg.ProxygridWarning)
         moved = pg.deform(mesh, [force], resolution=resolution, **kwargs)
-    disp = np.zeros((len(mesh.welded_vertices), 3))
-    disp[mesh.weld_index] = moved - mesh.vertices
-    unit = np.asarray(direction, float) / np.linalg.norm(direction)
-    return disp @ unit, [str(w.message) for w in caught if issubclass(w.category, pg.ProxygridWarning)]
+    said = [str(w.message) for w in caught if issubclass(w.category, pg.ProxygridWarning)]
+    return along(welded_displacement(mesh, moved), direction), said
 
 
 def proxygrid_error(mesh: Any, ref: Truth, center, direction, magnitude, force_radius, deform_radius,
@@ -704,9 +699,8 @@ def proxygrid_error(mesh: Any, ref: Truth, center, direction, magnitude, force_r
     t0 = time.perf_counter()
     w, said = proxygrid_field(mesh, center, direction, magnitude, force_radius, deform_radius, resolution, projection)
     seconds = time.perf_counter() - t0
-    on = w[ref.vertices]
-    return dict(resolution=resolution, peak=_signed_peak(on) / ref.peak - 1.0,
-                field=float(np.max(np.abs(on - ref.extrapolated)) / abs(ref.peak)), seconds=seconds, warnings=said)
+    e = errors_against(w, ref.vertices, ref.extrapolated, ref.peak)
+    return dict(resolution=resolution, peak=e["peak_error"], field=e["field_error"], seconds=seconds, warnings=said)
 
 
 # ------------------------------------------------------------------ the validation cases

@@ -311,15 +311,13 @@ def cross_edge_correction(
     skip, rows, cols, vals = {}, [], [], []
     for di, dj in CROSS_REACHES:
         fixed = ~held[ii + 2 + di, jj + 2 + dj]
-        pick = np.zeros(ii.size, dtype=bool)
         if abs(di) == abs(dj):
             si, sj = di // 2, dj // 2
             r = RAYS.index((si, sj))
             near = ~held[ii + 2 + si, jj + 2 + sj]
-            t_a = pad_edge[ii + 2, jj + 2, r]
-            t_c = pad_edge[ii + 2 + si, jj + 2 + sj, r]
-            t = np.maximum(np.where(near, t_a, t_c), THETA_MIN)
-            pick = fixed & (np.where(near, t_a, t_c) < 1)
+            t_raw = np.where(near, pad_edge[ii + 2, jj + 2, r], pad_edge[ii + 2 + si, jj + 2 + sj, r])
+            pick = fixed & (t_raw < 1)
+            t = np.maximum(t_raw, THETA_MIN)
             front = (2 - t) ** 2 / t**2
             back = (1 - t) ** 2 / (1 + t) ** 2
             coef, col = np.where(near, front, back), a
@@ -331,6 +329,8 @@ def cross_edge_correction(
             sf = np.maximum(s, THETA_FRONT)
             coef = np.where(behind >= 0, (1 - s) ** 2 / (1 + s) ** 2, (1 - sf) ** 2 / sf**2)
             col = np.where(behind >= 0, behind, a)
+        else:  # an 8-ray edge: the knights keep the plain rule
+            continue
         skip[(di, dj)] = pick
         if pick.any():
             w = reach.weight(ii[pick], jj[pick], di, dj)

@@ -43,8 +43,6 @@ def coverage(distance: np.ndarray, radius: float) -> np.ndarray:
     it lies within the radius.
     """
     d = np.asarray(distance, dtype=float)
-    if d.ndim != 2 or min(d.shape) < 2:
-        return within(d, radius).astype(float)
     width = _step(d, 0) + _step(d, 1)
     with np.errstate(invalid="ignore", divide="ignore"):
         ramp = np.clip(0.5 + (radius - d) / width, 0.0, 1.0)

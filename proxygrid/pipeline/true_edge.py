@@ -72,7 +72,7 @@ def edge_fractions(rest: np.ndarray, active: np.ndarray, lift: Lift, shapes, kni
     p, q = ii[k], jj[k]
     pb, qb = p + rays[r, 0], q + rays[r, 1]
     on_grid = (pb >= 0) & (pb < m) & (qb >= 0) & (qb < n)
-    h = node_uv[1, 0, 0] - node_uv[0, 0, 0] if m > 1 else 1.0
+    h = node_uv[1, 0, 0] - node_uv[0, 0, 0]  # grids are at least 3 x 3
     uv_a = node_uv[p, q]
     uv_b = uv_a + h * rays[r].astype(float)  # off the grid; on it, the nodes' own (u,v)
     uv_b[on_grid] = node_uv[pb[on_grid], qb[on_grid]]
