@@ -250,8 +250,9 @@ def active_nodes(rest: np.ndarray, states, shapes) -> np.ndarray:
     return ring & np.any(dist < radii * (1 - SPHERE_EDGE_TOL), axis=2)
 
 
-def _lift_for_edges(grid: transfer.Grid, cut: Cut, flat: FlatPiece, border: np.ndarray) -> Lift:
-    """The patch as the edge search needs it. The points it lifts lie just inside the border: it
+def chart_lift(grid: transfer.Grid, flat: FlatPiece, border: np.ndarray, n_real: int) -> Lift:
+    """The patch as the edge search needs it (``n_real``: how many of its points, numbered first, are
+    the piece's own vertices; the rest are cut points). The points it lifts lie just inside the border: it
     looks in the faces that touch the border first (a few percent of the patch), then in all."""
     on_border = np.zeros(len(flat.lift_uv), dtype=bool)
     on_border[border] = True
@@ -264,7 +265,7 @@ def _lift_for_edges(grid: transfer.Grid, cut: Cut, flat: FlatPiece, border: np.n
             out[miss] = _surface_at(x[miss], flat.lift_uv, flat.lift_faces, flat.lift_points)[1]
         return out
 
-    return Lift(grid.node_uv(), flat.lift_uv, border, to_rest, cut.n_real)
+    return Lift(grid.node_uv(), flat.lift_uv, border, to_rest, n_real)
 
 
 def build_grid(
@@ -288,7 +289,7 @@ def build_grid(
         if cut.split is not None:
             active = _hold_small_loops(active, cut.split, border, flat.lift_uv, grid)
         moved_local = np.flatnonzero(piece.inside)
-        edge = edge_fractions(rest, active, _lift_for_edges(grid, cut, flat, border), cut.shapes,
+        edge = edge_fractions(rest, active, chart_lift(grid, flat, border, cut.n_real), cut.shapes,
                               knights=metric is not None and metric.a_uv is not None)
     return ProxyGrid(
         grid=grid, active=active, node_rest=rest, moved=piece.vertices[moved_local], W=None,

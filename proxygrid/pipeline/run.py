@@ -24,6 +24,8 @@ from . import writeback
 from .._errors import FoldError, ProxygridError, ProxygridMemoryError, SceneError
 from .._tolerances import MIN_ACTIVE_NODES
 from .._warn import followed, left_still, missed, note, peak, radii, subject
+from .atlas import Atlas, build_atlas, one_chart_reason
+from .atlas import solve_static as solve_atlas
 from .flatten.piece import anchor_of, flatten_piece
 from .follow import Follow, Surface, attach_all, on_solved, sits_on
 from .._validate import choice, direction_vector, first_unfit_force, resolution_or_spacing
@@ -32,7 +34,7 @@ from .grid import ProxyGrid, build_grid
 from .spacing import box_grid_size, grid_size
 from ..registry import DEFAULT_PROJECTION, DEFAULT_REGION, REGIONS, projection_names
 from .select import Piece, PreparedMesh, group_forces, select, split_at_folds
-from .solve import needs_solve, solve_static
+from .solve import needs_solve, solve_static, stiffness_only
 from ..stats import DeformReport
 from ..topology import border_edges, face_normals, positions_in
 
@@ -98,6 +100,14 @@ class Region:
 
     grids: list[ProxyGrid]
     follow: Follow | None = None
+    #: The pieces covered by an atlas of charts (`proxygrid.pipeline.atlas`); their charts are in
+    #: ``grids`` too.
+    atlases: list[Atlas] = field(default_factory=list)
+
+    def alone(self) -> list[ProxyGrid]:
+        """The grids solved on their own (not charts of an atlas)."""
+        charts = {id(p) for a in self.atlases for p in a.charts}
+        return [g for g in self.grids if id(g) not in charts]
 
 
 class _Aside(NamedTuple):
@@ -116,6 +126,7 @@ def build_region(
     timings: dict[str, float] | None = None,
     labels: Sequence[int | None] | None = None,
     maps: Any = None,
+    atlas: bool = False,
 ) -> Region:
     """Stages 1 to 4 for one group of forces: every proxy grid its region needs, one per piece
     solved alone, and the followers of the others.
@@ -126,7 +137,8 @@ def build_region(
     ``report.skipped``). With ``timings``, seconds are added under "region", "projection" (cut and
     flatten), "grid" and "transfer" (the followers' map). With ``maps`` (a
     `proxygrid.pipeline.padded.PaddedMaps`: a moving force's), each piece cut at the region takes its (u,v)
-    from a padded map where one holds it.
+    from a padded map where one holds it. With ``atlas``, a piece that one map cannot hold
+    (`proxygrid.pipeline.atlas.one_chart_reason`) is covered by overlapping charts.
     """
     labels = list(range(len(states))) if labels is None else list(labels)
     t = time.perf_counter()
@@ -138,15 +150,20 @@ def build_region(
                 note(report.warnings, missed(label, state))
     radius = max(s.deform_radius for s in states)
     grids: list[ProxyGrid] = []
+    atlases: list[Atlas] = []
     aside: list[_Aside] = []
     queue = [(piece, True) for piece in _by_area(prep, selection.pieces)]
     landing = _landing(prep, selection, states)
     while queue:
         piece, may_split = queue.pop(0)
         hit = bool(np.isin(landing, piece.vertices[piece.inside]).any())
-        out = _solve_alone(prep, piece, selection, states, options, grids, (radius, hit, may_split), timings, maps)
+        out = _solve_alone(prep, piece, selection, states, options, grids, (radius, hit, may_split), timings, maps,
+                           atlas)
         if isinstance(out, ProxyGrid):
             grids.append(out)
+        elif isinstance(out, Atlas):
+            atlases.append(out)
+            grids.extend(out.charts)
         elif isinstance(out, _Aside):
             aside.append(out)
         else:
@@ -154,7 +171,7 @@ def build_region(
     t = time.perf_counter()
     follow = _followers(report, prep, aside, grids, selection.shapes, subject(labels), radius)
     _add(timings, "transfer", t)  # the followers' map, a transfer from the solved pieces
-    return Region(grids, follow)
+    return Region(grids, follow, atlases)
 
 
 def _by_area(prep: PreparedMesh, pieces: Sequence[Piece]) -> list[Piece]:
@@ -168,7 +185,8 @@ def _by_area(prep: PreparedMesh, pieces: Sequence[Piece]) -> list[Piece]:
 
 def _solve_alone(prep: PreparedMesh, piece: Piece, selection: Any, states: Sequence[Any], options: GridOptions,
                  grids: list[ProxyGrid], how: tuple[float, bool, bool],
-                 timings: dict[str, float] | None, maps: Any = None) -> ProxyGrid | _Aside | list[Piece]:
+                 timings: dict[str, float] | None, maps: Any = None,
+                 atlas: bool = False) -> ProxyGrid | Atlas | _Aside | list[Piece]:
     """One piece through cut, flatten and grid: its grid; or why it is not solved alone; or, for a
     patch that folds under every map, its parts split where it turns over (`split_at_folds`).
     ``how``: the region's deformation radius, whether the force lands on the piece, whether it may
@@ -182,6 +200,7 @@ def _solve_alone(prep: PreparedMesh, piece: Piece, selection: Any, states: Seque
         if why is not None:
             return _Aside(piece, "a piece", why)
     t = time.perf_counter()
+    cut = None
     try:
         cut = cut_piece(prep, piece, selection.shapes, projection=options.projection, region=options.region)
         detail = options.detail(states)
@@ -197,15 +216,39 @@ def _solve_alone(prep: PreparedMesh, piece: Piece, selection: Any, states: Seque
         raise  # the run, not the piece, cannot go on (proxygrid.budget)
     except ProxygridError as err:
         _add(timings, "projection", t)
+        charts = _atlas_for(cut, None, err, states, options, timings) if atlas and not square else None
+        if charts is not None:
+            return charts
         parts = split_at_folds(prep, piece, anchor_of(states, selection.shapes)) if may_split else []
         if isinstance(err, FoldError) and parts:
             return parts
         return _Aside(piece, "a piece", f"cannot be solved alone ({err})")
+    charts = _atlas_for(cut, proxy, None, states, options, timings) if atlas and not square else None
+    if charts is not None:
+        return charts
     active = int(proxy.active.sum())
     if not square and _too_small(active, proxy.h, radius):
         return _Aside(piece, "a piece", f"is too small to solve alone: {active} active grid nodes, fewer than "
                       f"the {MIN_ACTIVE_NODES} of the 13-point stencil")
     return proxy
+
+
+def _atlas_for(cut: Any, proxy: ProxyGrid | None, err: Exception | None, states: Sequence[Any],
+               options: GridOptions, timings: dict[str, float] | None) -> Atlas | None:
+    """The atlas of a piece one map cannot hold (None: one chart serves, or no atlas could be made)."""
+    if cut is None or cut.split is None and proxy is None:
+        return None
+    why = one_chart_reason(proxy, options.projection, err)
+    if why is None:
+        return None
+    t = time.perf_counter()
+    h = proxy.h if proxy is not None else options.detail(states)
+    used = np.unique(cut.faces)
+    anchor = anchor_of(states, cut.shapes)
+    start = int(used[np.argmin(np.linalg.norm(cut.points[used] - anchor, axis=1))])
+    out = build_atlas(cut, states, projection=options.projection, u_axis=options.u_axis, h=h, why=why, start=start)
+    _add(timings, "grid", t)
+    return out if isinstance(out, Atlas) else None
 
 
 def _landing(prep: PreparedMesh, selection: Any, states: Sequence[Any]) -> np.ndarray:
@@ -320,10 +363,12 @@ def static_path(
     for group in group_forces(states):
         group_states = [states[i] for i in group]
         group_labels = [labels[i] for i in group]
-        region = build_region(prep, group_states, options, report, report.timings, group_labels)
+        region = build_region(prep, group_states, options, report, report.timings, group_labels, atlas=True)
         ids = _block_ids(region)
         values = np.zeros((len(ids), 3))
-        for proxy in region.grids:
+        for atlas in region.atlases:
+            _static_atlas(prep, atlas, group_states, group_labels, coefficients, slopes, ids, values, report, result)
+        for proxy in region.alone():
             report.grids.append(proxy)
             result.grids.append(proxy)
             load = proxy.load(group_states)
@@ -344,6 +389,29 @@ def static_path(
             result.followers.append(region.follow.ids)
         result.blocks.append((ids, values))
     return result
+
+
+def _static_atlas(prep: PreparedMesh, atlas: Atlas, states: Sequence[Any], labels: Sequence[int],
+                  coefficients: Coefficients, slopes: Sequence[float], ids: np.ndarray, values: np.ndarray,
+                  report: DeformReport, result: StaticResult) -> None:
+    """The static solution on an atlas's charts, all at once, each vertex from the chart owning it."""
+    loads = [p.load(states) for p in atlas.charts]
+    report.grids.extend(atlas.charts)
+    result.grids.extend(atlas.charts)
+    if not any(needs_solve(f, slopes) for f in loads):
+        result.grid_displacement.extend(np.zeros(p.shape + (3,)) for p in atlas.charts)
+        return
+    t0 = time.perf_counter()
+    qs = solve_atlas(atlas, loads, stiffness_only(coefficients), slopes)
+    t1 = _add(report.timings, "solve", t0)
+    for proxy, q in zip(atlas.charts, qs, strict=True):
+        writeback.add_displacement(values, proxy, q, np.searchsorted(ids, proxy.moved))
+        result.grid_displacement.append(q)
+    _add(report.timings, "transfer", t1)
+    result.solves += 1
+    radius = max(s.deform_radius for s in states)
+    for proxy, q in zip(atlas.charts, qs, strict=True):
+        note(report.warnings, peak(subject(labels), prep.vertices, proxy, q, radius))
 
 
 def _block_ids(region: Region) -> np.ndarray:
