@@ -42,7 +42,7 @@ from solver import Coefficients, assemble
 from solver.operators import slope_load
 
 from .._errors import ProxygridError
-from ..registry import PROJECTIONS
+from ..registry import LAST_RESORT, PROJECTIONS
 from ..topology import border_edges, border_loops, compact, face_normals
 from .cut import Cut
 from .flatten import flatten, orient_faces
@@ -55,16 +55,16 @@ from .true_edge import edge_fractions
 #: One chart serves while its map's scale sqrt(det g) varies at most this many times over the
 #: active nodes (max over min), and an atlas's chart while it does over its faces.
 SCALE_BOUND = 4.0
-CHART_SCALE_BOUND = 4.0
+CHART_SCALE_BOUND = 8.0
+#: The share of a chart's area at either end of its scale left out of the bound (`_spread`).
+SCALE_TAIL = 0.01
 #: A chart's fringe: the nodes within this many grid spacings of its artificial edge (the reach of
 #: the 13-point stencil), and charts overlap by OVERLAP_STEPS: a fringe node's donors (4 x 4 nodes
 #: round a point the donor chart owns) then lie where the donor discretizes the plate.
 FRINGE_STEPS = 2.0
-OVERLAP_STEPS = 5.0
+OVERLAP_STEPS = 3.0
 #: The smallest seed spacing tried, in grid spacings.
 MIN_SPACING_STEPS = 2.0
-import os
-_DEBUG = bool(os.environ.get("PG_ATLAS_DEBUG"))
 #: The most charts an atlas may have.
 MAX_CHARTS = 400
 
@@ -73,12 +73,10 @@ def one_chart_reason(proxy: ProxyGrid | None, requested: str, error: Exception |
     """Why one flat map cannot hold the piece (None: it can): every map folds, the requested map
     fell back to the mean-value embedding, or its scale varies more than ``SCALE_BOUND`` times over
     the active nodes."""
-    if os.environ.get("PG_ATLAS_FORCE"):
-        return "forced"
     if proxy is None:
         return f"every map folds ({error})" if error is not None else "every map folds"
-    if proxy.method == "mean-value":
-        return f"the {requested} map folds (it fell back to the mean-value embedding)"
+    if proxy.method == LAST_RESORT:
+        return f"the {requested} map folds (it fell back to the {LAST_RESORT} embedding)"
     if proxy.metric is None or not proxy.active.any():
         return None
     scale = 1.0 / proxy.metric.inv_area[proxy.active]
@@ -144,7 +142,7 @@ class Chart:
     longest: float          # its largest scale: 3D length over (u,v) length
 
 
-def _is_disc(faces: np.ndarray, n: int, points: np.ndarray) -> bool:
+def is_disc(faces: np.ndarray, n: int, points: np.ndarray) -> bool:
     used = np.unique(faces)
     edges = np.unique(np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1), axis=0)
     if used.size - len(edges) + len(faces) != 1:
@@ -161,13 +159,7 @@ def make_chart(cut: Cut, ids: np.ndarray, seed: int, projection: str, u_axis: An
     faces = cut.faces[ids]
     pts, local = compact(faces.ravel(), len(cut.points))
     local = local.reshape(-1, 3)
-    if not _is_disc(local, len(pts), cut.points[pts]):
-        if _DEBUG:
-            used = np.unique(local)
-            edges = np.unique(np.sort(np.concatenate([local[:, [0, 1]], local[:, [1, 2]], local[:, [2, 0]]]), axis=1), axis=0)
-            border = border_edges(local, len(pts))
-            loop, ln = border_loops(cut.points[pts], border)
-            print("  not disc: euler", used.size - len(edges) + len(local), "loops", np.unique(loop).size, ln)
+    if not is_disc(local, len(pts), cut.points[pts]):
         return "not a disc"
     oriented, ok = orient_faces(local)
     if not ok:
@@ -177,7 +169,7 @@ def make_chart(cut: Cut, ids: np.ndarray, seed: int, projection: str, u_axis: An
                      detail=detail)
     except ProxygridError as err:
         return str(err)
-    if fl.method != projection:
+    if fl.method == LAST_RESORT:
         return f"the {projection} map fell back to {fl.method}"
     a3 = 0.5 * np.linalg.norm(face_normals(cut.points[pts], fl.faces), axis=1)
     a2 = np.abs(signed_areas(fl.uv, fl.faces))
@@ -187,7 +179,7 @@ def make_chart(cut: Cut, ids: np.ndarray, seed: int, projection: str, u_axis: An
         uv = uv * math.sqrt(a3[ok].sum() / a2[ok].sum())
         a2 = np.abs(signed_areas(uv, fl.faces))
     s = np.sqrt(a3[ok] / a2[ok])
-    scale = float(s.max() / s.min()) if s.size else math.inf
+    scale = _spread(s, a3[ok])
     if scale > CHART_SCALE_BOUND:
         return f"its scale varies {scale:.3g} times"
     full = np.full((len(cut.points), 2), np.nan)
@@ -209,6 +201,19 @@ def _seed_part(faces: np.ndarray, ids: np.ndarray, seed: int, n: int) -> np.ndar
     _, label = csgraph.connected_components(inc @ inc.T, directed=False)
     at = np.flatnonzero((f == seed).any(axis=1))
     return ids[label == label[at[0]]] if at.size else ids[:0]
+
+
+def _spread(s: np.ndarray, weight: np.ndarray) -> float:
+    """How many times a map's scale varies over a chart: the ratio of its area-weighted
+    ``SCALE_TAIL`` and 1 - ``SCALE_TAIL`` quantiles (a few squeezed faces, which the grid never
+    resolves, do not count)."""
+    if s.size == 0:
+        return math.inf
+    order = np.argsort(s)
+    cum = np.cumsum(weight[order]) / weight.sum()
+    lo = s[order][min(np.searchsorted(cum, SCALE_TAIL), s.size - 1)]
+    hi = s[order][min(np.searchsorted(cum, 1 - SCALE_TAIL), s.size - 1)]
+    return float(hi / lo)
 
 
 def _charts(cut: Cut, cov: Cover, projection: str, u_axis: Any, detail: float) -> list[Chart] | str:
@@ -370,9 +375,13 @@ class Atlas:
 
 def solve_static(atlas: Atlas, loads: Sequence[np.ndarray], coefficients: Coefficients,
                  slopes: Sequence[float]) -> list[np.ndarray]:
-    """The static solution on every chart at once: one sparse LU of the composite system."""
+    """The static solution on every chart at once: one sparse LU of the composite system, its rows
+    equilibrated first (the plate's rows are of order 1/h^4, the interpolation rows of order 1: left
+    as they are, the LU's pivots go astray on fine grids; measured on the bunny's back at 129 nodes,
+    a peak 3.8 times too large unscaled, right to 2e-5 scaled)."""
     a = atlas.system(coefficients, slopes)
-    x = splu(a.tocsc()).solve(atlas.right_hand_side(loads, coefficients, slopes))
+    scale = 1.0 / abs(a).max(axis=1).toarray().ravel()
+    x = splu((sp.diags(scale) @ a).tocsc()).solve(scale[:, None] * atlas.right_hand_side(loads, coefficients, slopes))
     return atlas.split(x, coefficients, slopes)
 
 
@@ -416,8 +425,6 @@ def build_atlas(cut: Cut, states: Sequence[Any], *, projection: str, u_axis: Any
         charts = _charts(cut, cov, projection, u_axis, h)
         if isinstance(charts, str):
             reason = f"at seed spacing {spacing:.3g}: {charts}"
-            if _DEBUG:
-                print("atlas try:", reason, "margin", margin)
             spacing /= 2
             continue
         need = max(c.longest for c in charts)
@@ -435,7 +442,7 @@ def _couple(cut: Cut, cov: Cover, charts: list[Chart], states: Sequence[Any], h:
         member[c, ch.faces] = True
     proxies = [chart_grid(cut, ch, h, states) for ch in charts]
     owned, donor, fringe = [], [], 0
-    for c, (ch, proxy) in enumerate(zip(charts, proxies, strict=True)):
+    for c, proxy in enumerate(proxies):
         owner, uv = _node_owner(c, proxy, cov, member, charts)
         mine = owner == c
         owned.append(mine)

@@ -24,7 +24,7 @@ from . import writeback
 from .._errors import FoldError, ProxygridError, ProxygridMemoryError, SceneError
 from .._tolerances import MIN_ACTIVE_NODES
 from .._warn import followed, left_still, missed, note, peak, radii, subject
-from .atlas import Atlas, build_atlas, one_chart_reason
+from .atlas import Atlas, build_atlas, is_disc, one_chart_reason
 from .atlas import solve_static as solve_atlas
 from .flatten.piece import anchor_of, flatten_piece
 from .follow import Follow, Surface, attach_all, on_solved, sits_on
@@ -216,10 +216,15 @@ def _solve_alone(prep: PreparedMesh, piece: Piece, selection: Any, states: Seque
         raise  # the run, not the piece, cannot go on (proxygrid.budget)
     except ProxygridError as err:
         _add(timings, "projection", t)
+        # a disc that folds under every map is split where it turns over (a flap folded onto the
+        # surface under it follows it); a piece that is no disc (a tube) gets an atlas
+        parts = split_at_folds(prep, piece, anchor_of(states, selection.shapes)) if may_split else []
+        disc = cut is not None and is_disc(cut.faces, len(cut.points), cut.points)
+        if isinstance(err, FoldError) and parts and disc:
+            return parts
         charts = _atlas_for(cut, None, err, states, options, timings) if atlas and not square else None
         if charts is not None:
             return charts
-        parts = split_at_folds(prep, piece, anchor_of(states, selection.shapes)) if may_split else []
         if isinstance(err, FoldError) and parts:
             return parts
         return _Aside(piece, "a piece", f"cannot be solved alone ({err})")
