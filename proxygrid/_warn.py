@@ -113,6 +113,20 @@ def followed(who: str, vertices: np.ndarray, piece: Any, what: str, why: str, on
                 f"{who}: {what} {count} {why}: {tail}")
 
 
+def one_map(who: str, vertices: np.ndarray, piece: Any, why: str, reason: str) -> Note:
+    """A piece one map cannot hold, for which no atlas of charts could be made either."""
+    count, at = _piece_words(vertices, piece)
+    tail = "no atlas of overlapping charts could be made, so it is solved on one map and its dent may be off"
+    return Note(f"{who}: one map cannot hold the piece {count}{at} ({why}); {tail} ({reason})",
+                f"{who}: one map cannot hold the piece {count}; {tail}")
+
+
+def charted(who: str, vertices: np.ndarray, piece: Any, charts: int, why: str) -> str:
+    """What an atlas did: the piece, its chart count and why one map could not hold it."""
+    count, at = _piece_words(vertices, piece)
+    return f"{who}: the piece {count}{at}: {charts} charts ({why})"
+
+
 def radii(label: int, state: Any) -> Note | None:
     """A force whose force radius exceeds its deformation radius, or None."""
     if state.force_radius <= state.deform_radius:

@@ -68,7 +68,11 @@ class DeformReport:
     warnings : list of str
         What the user must be told (each also issued as a `proxygrid.ProxygridWarning`): a region
         that catches no vertex, a piece made to follow or left unmoved, a force radius beyond the deformation radius,
-        a peak displacement beyond it. Each names the force and the piece.
+        a peak displacement beyond it, a piece one map cannot hold and no atlas could cover. Each
+        names the force and the piece.
+    atlases : list of str
+        The pieces covered by an atlas of overlapping charts (`proxygrid.pipeline.atlas`), each with
+        its chart count and why one map could not hold it; their charts are in ``grids``.
     """
 
     grids: list = field(default_factory=list)
@@ -77,6 +81,7 @@ class DeformReport:
     followed: list[str] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    atlases: list[str] = field(default_factory=list)
 
     def add_time(self, stage: str, seconds: float) -> None:
         self.timings[stage] = self.timings.get(stage, 0.0) + seconds

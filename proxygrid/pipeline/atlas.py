@@ -62,7 +62,17 @@ SCALE_TAIL = 0.01
 #: the 13-point stencil), and charts overlap by OVERLAP_STEPS: a fringe node's donors (4 x 4 nodes
 #: round a point the donor chart owns) then lie where the donor discretizes the plate.
 FRINGE_STEPS = 2.0
-OVERLAP_STEPS = 3.0
+#: A donor point lies at least this many grid spacings inside the band of its chart (its 4 x 4
+#: nodes reach 2 h along each axis, 2.83 h on the diagonal): its donors are nodes that chart
+#: discretizes, never fringe nodes, so interpolation never chains round a cycle (measured: with
+#: chains the finger's tip at 129 nodes read +5.6, +69 and -22 % at three seed spacings).
+DONOR_STEPS = 3.0
+OVERLAP_STEPS = 5.0
+#: Charts overlap by at least this share of the seeds' spacing too: the coupling of two charts
+#: through their fringes is an overlapping Schwarz splitting, and with an overlap of a few grid
+#: spacings only it amplifies the charts' small disagreement (each flattening is piecewise linear
+#: on the mesh's own triangles) more, the finer the grid.
+OVERLAP_SHARE = 0.5
 #: The smallest seed spacing tried, in grid spacings.
 MIN_SPACING_STEPS = 2.0
 #: The most charts an atlas may have.
@@ -107,9 +117,11 @@ class Cover:
     spacing: float
     radius: float           # each chart's reach: spacing + margin
     band: float             # the outer band of a chart whose nodes are fringe nodes
+    deep: float             # how far inside a chart a point must lie for it to give the point's values
 
 
-def cover(points: np.ndarray, faces: np.ndarray, start: int, spacing: float, margin: float, band: float) -> Cover:
+def cover(points: np.ndarray, faces: np.ndarray, start: int, spacing: float, margin: float, band: float,
+          deep: float) -> Cover:
     """Farthest-point seeds in surface distance, ``spacing`` apart at most (see the module)."""
     graph = _edge_graph(points, faces)
     used = np.zeros(len(points), dtype=bool)
@@ -125,7 +137,7 @@ def cover(points: np.ndarray, faces: np.ndarray, start: int, spacing: float, mar
         seeds.append(nxt)
         rows.append(csgraph.dijkstra(graph, directed=False, indices=nxt))
         nearest = np.minimum(nearest, rows[-1])
-    return Cover(np.array(seeds), np.array(rows), spacing, spacing + margin, band)
+    return Cover(np.array(seeds), np.array(rows), spacing, spacing + margin, band, deep)
 
 
 @dataclass(eq=False)
@@ -140,6 +152,7 @@ class Chart:
     normal: np.ndarray
     scale: float            # max / min of the chart's scale over its faces
     longest: float          # its largest scale: 3D length over (u,v) length
+    point_scale: np.ndarray  # (q,) the scale at each cut point (inf off the chart)
 
 
 def is_disc(faces: np.ndarray, n: int, points: np.ndarray) -> bool:
@@ -179,12 +192,19 @@ def make_chart(cut: Cut, ids: np.ndarray, seed: int, projection: str, u_axis: An
         uv = uv * math.sqrt(a3[ok].sum() / a2[ok].sum())
         a2 = np.abs(signed_areas(uv, fl.faces))
     s = np.sqrt(a3[ok] / a2[ok])
-    scale = _spread(s, a3[ok])
+    scale, largest = _spread(s, a3[ok])
     if scale > CHART_SCALE_BOUND:
         return f"its scale varies {scale:.3g} times"
     full = np.full((len(cut.points), 2), np.nan)
     full[pts] = uv
-    return Chart(ids, pts, full, fl.faces, fl.method, fl.normal, scale, float(s.max()))
+    # each point's scale: the area-weighted mean over its faces (how coarsely the chart samples it)
+    corner = fl.faces[ok].ravel()
+    w = np.repeat(a3[ok], 3)
+    num = np.bincount(corner, weights=w * np.repeat(s, 3), minlength=len(pts))
+    den = np.bincount(corner, weights=w, minlength=len(pts))
+    point_scale = np.full(len(cut.points), np.inf)
+    point_scale[pts] = np.where(den > 0, num / np.where(den > 0, den, 1.0), np.inf)
+    return Chart(ids, pts, full, fl.faces, fl.method, fl.normal, scale, largest, point_scale)
 
 
 def _seed_part(faces: np.ndarray, ids: np.ndarray, seed: int, n: int) -> np.ndarray:
@@ -203,17 +223,17 @@ def _seed_part(faces: np.ndarray, ids: np.ndarray, seed: int, n: int) -> np.ndar
     return ids[label == label[at[0]]] if at.size else ids[:0]
 
 
-def _spread(s: np.ndarray, weight: np.ndarray) -> float:
-    """How many times a map's scale varies over a chart: the ratio of its area-weighted
-    ``SCALE_TAIL`` and 1 - ``SCALE_TAIL`` quantiles (a few squeezed faces, which the grid never
-    resolves, do not count)."""
+def _spread(s: np.ndarray, weight: np.ndarray) -> tuple[float, float]:
+    """How many times a map's scale varies over a chart, and its largest scale: from its
+    area-weighted ``SCALE_TAIL`` and 1 - ``SCALE_TAIL`` quantiles (a few squeezed faces, which the
+    grid never resolves, do not count)."""
     if s.size == 0:
-        return math.inf
+        return math.inf, math.inf
     order = np.argsort(s)
     cum = np.cumsum(weight[order]) / weight.sum()
     lo = s[order][min(np.searchsorted(cum, SCALE_TAIL), s.size - 1)]
     hi = s[order][min(np.searchsorted(cum, 1 - SCALE_TAIL), s.size - 1)]
-    return float(hi / lo)
+    return float(hi / lo), float(hi)
 
 
 def _charts(cut: Cut, cov: Cover, projection: str, u_axis: Any, detail: float) -> list[Chart] | str:
@@ -385,6 +405,14 @@ def solve_static(atlas: Atlas, loads: Sequence[np.ndarray], coefficients: Coeffi
     return atlas.split(x, coefficients, slopes)
 
 
+def _finest(d: np.ndarray, cov: Cover, scale: np.ndarray) -> np.ndarray:
+    """(n,) per point (columns): among the charts holding it at least ``cov.deep`` inside (distance
+    from their seeds ``d``, (k, n)), the one of smallest scale; the nearest seed's where none does."""
+    deep = d <= cov.radius - cov.deep
+    best = np.argmin(np.where(deep, scale, np.inf), axis=0)
+    return np.where(deep.any(axis=0), best, np.argmin(d, axis=0))
+
+
 def _node_owner(c: int, proxy: ProxyGrid, cov: Cover, member: np.ndarray, charts: Sequence[Chart]):
     """For the chart's active nodes (C order): the chart owning each one's surface point (the
     nearest seed, distances interpolated in the point's face, among the charts holding that face)
@@ -398,10 +426,12 @@ def _node_owner(c: int, proxy: ProxyGrid, cov: Cover, member: np.ndarray, charts
     d = np.einsum("nk,cnk->cn", bary, cov.distance[:, gp])
     d = np.where(member[:, gface], d, np.inf)
     # fringe only in the outer band, where the stencil may reach past the chart's edge; there the
-    # nearest other seed's chart holds the point well inside
+    # point takes its value from the chart that samples it finest among those holding it deep inside
+    # (the chart of its nearest seed always does, `cover`)
     outer = d[c] > cov.radius - cov.band
     d[c] = np.inf
-    owner = np.where(outer, np.argmin(d, axis=0), c)
+    owner = np.where(outer, _finest(d, cov, np.stack([np.einsum("nk,nk->n", bary, ch.point_scale[gp])
+                                                       for ch in charts])), c)
     uv = np.zeros((len(act), 2))
     for j in np.unique(owner):  # a pass per chart, not per node
         sel = owner == j
@@ -419,9 +449,9 @@ def build_atlas(cut: Cut, states: Sequence[Any], *, projection: str, u_axis: Any
     spacing, reason = radius, "no charts"
     grow = 1.0
     while spacing >= MIN_SPACING_STEPS * h * (1 - 1e-9):
-        margin = OVERLAP_STEPS * h * grow + longest
+        margin = max(OVERLAP_STEPS * h * grow + longest, OVERLAP_SHARE * spacing)
         band = FRINGE_STEPS * h * grow + longest
-        cov = cover(cut.points, cut.faces, start, spacing, margin, band)
+        cov = cover(cut.points, cut.faces, start, spacing, margin, band, band + DONOR_STEPS * h * grow)
         charts = _charts(cut, cov, projection, u_axis, h)
         if isinstance(charts, str):
             reason = f"at seed spacing {spacing:.3g}: {charts}"
@@ -462,13 +492,14 @@ def _couple(cut: Cut, cov: Cover, charts: list[Chart], states: Sequence[Any], h:
 
 def _own_vertices(cut: Cut, cov: Cover, member: np.ndarray, charts: Sequence[Chart],
                   proxies: Sequence[ProxyGrid]) -> None:
-    """Each moving vertex to the chart of its nearest seed among those holding it (`ProxyGrid.moved`)."""
+    """Each moving vertex to the chart that samples it finest among those holding it deep inside
+    (`_finest`; its ``ProxyGrid.moved``)."""
     n = cut.n_real
     inside = np.flatnonzero(cut.piece.inside[:n])
     held = np.zeros((len(charts), n), dtype=bool)
     for c, ch in enumerate(charts):
         held[c, ch.points[ch.points < n]] = True
     d = np.where(held[:, inside], cov.distance[:, inside], np.inf)
-    owner = np.argmin(d, axis=0)
+    owner = _finest(d, cov, np.stack([ch.point_scale[inside] for ch in charts]))
     for c, proxy in enumerate(proxies):
         proxy.moved = cut.piece.vertices[inside[owner == c]]

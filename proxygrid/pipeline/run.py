@@ -23,7 +23,7 @@ from solver import Coefficients
 from . import writeback
 from .._errors import FoldError, ProxygridError, ProxygridMemoryError, SceneError
 from .._tolerances import MIN_ACTIVE_NODES
-from .._warn import followed, left_still, missed, note, peak, radii, subject
+from .._warn import charted, followed, left_still, missed, note, one_map, peak, radii, subject
 from .atlas import Atlas, build_atlas, is_disc, one_chart_reason
 from .atlas import solve_static as solve_atlas
 from .flatten.piece import anchor_of, flatten_piece
@@ -158,7 +158,7 @@ def build_region(
         piece, may_split = queue.pop(0)
         hit = bool(np.isin(landing, piece.vertices[piece.inside]).any())
         out = _solve_alone(prep, piece, selection, states, options, grids, (radius, hit, may_split), timings, maps,
-                           atlas)
+                           (report, subject(labels)) if atlas else None)
         if isinstance(out, ProxyGrid):
             grids.append(out)
         elif isinstance(out, Atlas):
@@ -186,7 +186,7 @@ def _by_area(prep: PreparedMesh, pieces: Sequence[Piece]) -> list[Piece]:
 def _solve_alone(prep: PreparedMesh, piece: Piece, selection: Any, states: Sequence[Any], options: GridOptions,
                  grids: list[ProxyGrid], how: tuple[float, bool, bool],
                  timings: dict[str, float] | None, maps: Any = None,
-                 atlas: bool = False) -> ProxyGrid | Atlas | _Aside | list[Piece]:
+                 atlas: tuple[DeformReport, str] | None = None) -> ProxyGrid | Atlas | _Aside | list[Piece]:
     """One piece through cut, flatten and grid: its grid; or why it is not solved alone; or, for a
     patch that folds under every map, its parts split where it turns over (`split_at_folds`).
     ``how``: the region's deformation radius, whether the force lands on the piece, whether it may
@@ -222,13 +222,13 @@ def _solve_alone(prep: PreparedMesh, piece: Piece, selection: Any, states: Seque
         disc = cut is not None and is_disc(cut.faces, len(cut.points), cut.points)
         if isinstance(err, FoldError) and parts and disc:
             return parts
-        charts = _atlas_for(cut, None, err, states, options, timings) if atlas and not square else None
+        charts = _atlas_for(prep, cut, None, err, states, options, timings, atlas) if atlas and not square else None
         if charts is not None:
             return charts
         if isinstance(err, FoldError) and parts:
             return parts
         return _Aside(piece, "a piece", f"cannot be solved alone ({err})")
-    charts = _atlas_for(cut, proxy, None, states, options, timings) if atlas and not square else None
+    charts = _atlas_for(prep, cut, proxy, None, states, options, timings, atlas) if atlas and not square else None
     if charts is not None:
         return charts
     active = int(proxy.active.sum())
@@ -238,9 +238,10 @@ def _solve_alone(prep: PreparedMesh, piece: Piece, selection: Any, states: Seque
     return proxy
 
 
-def _atlas_for(cut: Any, proxy: ProxyGrid | None, err: Exception | None, states: Sequence[Any],
-               options: GridOptions, timings: dict[str, float] | None) -> Atlas | None:
-    """The atlas of a piece one map cannot hold (None: one chart serves, or no atlas could be made)."""
+def _atlas_for(prep: PreparedMesh, cut: Any, proxy: ProxyGrid | None, err: Exception | None, states: Sequence[Any],
+               options: GridOptions, timings: dict[str, float] | None, said: tuple[DeformReport, str]) -> Atlas | None:
+    """The atlas of a piece one map cannot hold (None: one chart serves, or no atlas could be made,
+    which is said in the report ``said[0]`` of the forces ``said[1]``; an atlas made is listed there)."""
     if cut is None or cut.split is None and proxy is None:
         return None
     why = one_chart_reason(proxy, options.projection, err)
@@ -253,7 +254,13 @@ def _atlas_for(cut: Any, proxy: ProxyGrid | None, err: Exception | None, states:
     start = int(used[np.argmin(np.linalg.norm(cut.points[used] - anchor, axis=1))])
     out = build_atlas(cut, states, projection=options.projection, u_axis=options.u_axis, h=h, why=why, start=start)
     _add(timings, "grid", t)
-    return out if isinstance(out, Atlas) else None
+    report, who = said
+    if isinstance(out, Atlas):
+        report.atlases.append(charted(who, prep.vertices, cut.piece, len(out.charts), why))
+        return out
+    if proxy is not None:
+        note(report.warnings, one_map(who, prep.vertices, cut.piece, why, out))
+    return None
 
 
 def _landing(prep: PreparedMesh, selection: Any, states: Sequence[Any]) -> np.ndarray:
