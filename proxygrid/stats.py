@@ -112,6 +112,9 @@ class FrameStats(_ItemAccess):
         each condition as a `proxygrid.ProxygridWarning` once, but every frame it holds in lists it.
     render : str or None
         Set by `proxygrid.render.frames.render_frames`: "rendered" or "copied".
+    atlases : list of str
+        The pieces covered by an atlas of overlapping charts (`DeformReport.atlases`): a static
+        frame's; a scene in time keeps one map per piece.
     """
 
     solves: int = 0
@@ -125,6 +128,7 @@ class FrameStats(_ItemAccess):
     followed: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     render: str | None = None
+    atlases: list[str] = field(default_factory=list)
 
 
 @dataclass

@@ -53,8 +53,11 @@ from .surface_metric import node_metric
 from .true_edge import edge_fractions
 
 #: One chart serves while its map's scale sqrt(det g) varies at most this many times over the
-#: active nodes (max over min), and an atlas's chart while it does over its faces.
-SCALE_BOUND = 4.0
+#: active nodes (max over min); None: however it varies (the default, measured: with a bound of 4
+#: the caps round ears, horns and legs went to the atlas, and there its dent was erratic across
+#: resolutions, e.g. +71 % at 129 nodes on spot's flank where one map reads +15 %, and slow).
+#: An atlas's chart must keep its own scale within CHART_SCALE_BOUND over its faces.
+SCALE_BOUND: float | None = None
 CHART_SCALE_BOUND = 8.0
 #: The share of a chart's area at either end of its scale left out of the bound (`_spread`).
 SCALE_TAIL = 0.01
@@ -73,10 +76,15 @@ OVERLAP_STEPS = 5.0
 #: spacings only it amplifies the charts' small disagreement (each flattening is piecewise linear
 #: on the mesh's own triangles) more, the finer the grid.
 OVERLAP_SHARE = 0.5
+#: How many times the overlap is widened at one seed spacing (`_at_spacing`).
+WIDENINGS = 3
 #: The smallest seed spacing tried, in grid spacings.
 MIN_SPACING_STEPS = 2.0
-#: The most charts an atlas may have.
-MAX_CHARTS = 400
+#: The most charts an atlas may have, and the most unknowns over all its charts, in multiples of
+#: the nodes of the region's disc (pi (R / h)^2): past either, no atlas (the LU of a composite of
+#: 249 charts and 265,358 unknowns on a finger's root at 65 nodes took minutes).
+MAX_CHARTS = 48
+MAX_NODES_PER_DISC = 12.0
 
 
 def one_chart_reason(proxy: ProxyGrid | None, requested: str, error: Exception | None = None) -> str | None:
@@ -87,7 +95,7 @@ def one_chart_reason(proxy: ProxyGrid | None, requested: str, error: Exception |
         return f"every map folds ({error})" if error is not None else "every map folds"
     if proxy.method == LAST_RESORT:
         return f"the {requested} map folds (it fell back to the {LAST_RESORT} embedding)"
-    if proxy.metric is None or not proxy.active.any():
+    if SCALE_BOUND is None or proxy.metric is None or not proxy.active.any():
         return None
     scale = 1.0 / proxy.metric.inv_area[proxy.active]
     ratio = float(scale.max() / scale.min())
@@ -129,7 +137,7 @@ def cover(points: np.ndarray, faces: np.ndarray, start: int, spacing: float, mar
     seeds = [int(start)]
     rows = [csgraph.dijkstra(graph, directed=False, indices=start)]
     nearest = rows[0].copy()
-    while len(seeds) < MAX_CHARTS:
+    while len(seeds) <= MAX_CHARTS:
         far = np.where(used, nearest, -1.0)
         nxt = int(np.argmax(far))
         if not far[nxt] > spacing:
@@ -237,6 +245,8 @@ def _spread(s: np.ndarray, weight: np.ndarray) -> tuple[float, float]:
 
 
 def _charts(cut: Cut, cov: Cover, projection: str, u_axis: Any, detail: float) -> list[Chart] | str:
+    if len(cov.seeds) > MAX_CHARTS:
+        return f"more than {MAX_CHARTS} charts would be needed"
     faces = cut.faces
     out = []
     for c, seed in enumerate(cov.seeds):
@@ -449,20 +459,35 @@ def build_atlas(cut: Cut, states: Sequence[Any], *, projection: str, u_axis: Any
     spacing, reason = radius, "no charts"
     grow = 1.0
     while spacing >= MIN_SPACING_STEPS * h * (1 - 1e-9):
+        out = _at_spacing(cut, states, projection, u_axis, h, why, start, spacing, longest, grow)
+        if isinstance(out, Atlas):
+            return out
+        reason, grow = out
+        spacing /= 2
+    return reason
+
+
+def _at_spacing(cut: Cut, states: Sequence[Any], projection: str, u_axis: Any, h: float, why: str, start: int,
+                spacing: float, longest: float, grow: float) -> Atlas | tuple[str, float]:
+    """The atlas at one seed spacing, or (why not, the scale reached). The overlap is widened while a
+    chart's (u,v) is shorter than its surface (scale ``grow`` > 1), at most ``WIDENINGS`` times."""
+    for _ in range(WIDENINGS):
         margin = max(OVERLAP_STEPS * h * grow + longest, OVERLAP_SHARE * spacing)
         band = FRINGE_STEPS * h * grow + longest
         cov = cover(cut.points, cut.faces, start, spacing, margin, band, band + DONOR_STEPS * h * grow)
         charts = _charts(cut, cov, projection, u_axis, h)
         if isinstance(charts, str):
-            reason = f"at seed spacing {spacing:.3g}: {charts}"
-            spacing /= 2
-            continue
+            return f"at seed spacing {spacing:.3g}: {charts}", grow
         need = max(c.longest for c in charts)
-        if need > grow * (1 + 1e-9):  # a chart's (u,v) shorter than its surface: widen the overlap
-            grow = need
-            continue
-        return _couple(cut, cov, charts, states, h, why)
-    return reason
+        if need <= grow * (1 + 1e-9):
+            atlas = _couple(cut, cov, charts, states, h, why)
+            nodes = sum(int(p.active.sum()) for p in atlas.charts)
+            disc = math.pi * (max(float(s.deform_radius) for s in states) / h) ** 2
+            if nodes > MAX_NODES_PER_DISC * disc:
+                return f"at seed spacing {spacing:.3g}: {len(charts)} charts would hold {nodes} unknowns", grow
+            return atlas
+        grow = need
+    return f"at seed spacing {spacing:.3g}: the charts' overlap kept growing (scale {grow:.3g})", grow
 
 
 def _couple(cut: Cut, cov: Cover, charts: list[Chart], states: Sequence[Any], h: float, why: str) -> Atlas:

@@ -258,7 +258,7 @@ class Scene:
             solves=result.solves, factorizations=result.solves, skipped=None if result.solves else SKIP_REST,
             time=report.timings, grids=result.grids, grid_displacement=result.grid_displacement,
             unmoved=list(report.skipped), followed=list(report.followed), warnings=list(report.warnings),
-        )
+            atlases=list(report.atlases))
         emit(stats.warnings, self._warned)
         # the arrays made when first read, from the rows that moved (as a frame's)
         loaded = self._copies(np.flatnonzero(result.moved(len(self._prep.vertices))))
