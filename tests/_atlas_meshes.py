@@ -74,10 +74,8 @@ def finger(radius: float = 0.25, height: float = 1.0, plane: float = 1.5, around
     # normals: up on the plane, away from the axis on the finger
     n = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
     c = v[f].mean(axis=1)
-    on_plane = c[:, 2] < 1e-9
-    want = np.where(on_plane[:, None], [0.0, 0.0, 1.0], np.column_stack([c[:, 0], c[:, 1], c[:, 2] - height]) *
-                    np.r_[1.0, 1.0, 0.0][None, :] + np.where((c[:, 2] > height)[:, None],
-                                                              np.column_stack([0 * c[:, 0], 0 * c[:, 1], c[:, 2] - height]), 0.0))
+    want = np.column_stack([c[:, 0], c[:, 1], np.maximum(c[:, 2] - height, 0.0)])  # out on the finger
+    want[c[:, 2] < 1e-9] = (0.0, 0.0, 1.0)  # up on the plane
     flip = np.einsum("ij,ij->i", n, want) < 0
     f = f.copy()
     f[flip] = f[flip][:, [0, 2, 1]]
