@@ -1,7 +1,7 @@
 """The atlas of overlapping charts (issue 29): where one flat map cannot hold a piece.
 
 Judged against the grid-free reference of the surface plate (`benchmarks.truth`), never against
-another of our own answers. The surfaces are generated (tests/_atlas_meshes.py). A capped tube whose
+another of our own answers. The surfaces are generated (`benchmarks.atlas_meshes`). A capped tube whose
 whole circumference lies inside the sphere folds under every map (or falls back to the mean-value
 embedding): its dent was 7 to 91 % off on one map, and is within a few tenths of a percent on charts.
 """
@@ -13,7 +13,7 @@ import pytest
 
 import proxygrid as pg
 import transfer
-from _atlas_meshes import finger, tube
+from benchmarks.atlas_meshes import finger, tube
 from benchmarks import truth as T
 from benchmarks._common import along, welded_displacement
 from benchmarks.asset_checks import Poke, checks
@@ -175,3 +175,14 @@ def test_a_tube_four_times_its_radius_converges():
     errs = [_errors(_deform(mesh, CENTER, PUSH, R, res)[0], ref) for res in (33, 65, 129)]
     assert abs(errs[1][0]) < 0.02 and errs[1][1] < 0.03, errs
     assert errs[2][1] <= errs[1][1] + ref.relative_uncertainty, errs
+
+
+def test_the_atlas_study_runs_quick(capsys):
+    from benchmarks import study_atlas
+
+    rows = study_atlas.study(quick=True)
+    assert [r["nodes"] for r in rows] == [33, 65]
+    assert all(r["atlas"]["charts"] > 1 and r["one"]["charts"] == 0 for r in rows)
+    assert abs(rows[1]["atlas"]["peak"]) < 0.02 < abs(rows[0]["one"]["peak"])
+    assert study_atlas.main(["--quick"]) == 0
+    assert "| 2 a | 65 |" in capsys.readouterr().out
