@@ -77,14 +77,14 @@ OVERLAP_STEPS = 5.0
 #: on the mesh's own triangles) more, the finer the grid.
 OVERLAP_SHARE = 0.5
 #: How many times the overlap is widened at one seed spacing (`_at_spacing`).
-WIDENINGS = 3
+WIDENINGS = 6
 #: The smallest seed spacing tried, in grid spacings.
 MIN_SPACING_STEPS = 2.0
 #: The most charts an atlas may have, and the most unknowns over all its charts, in multiples of
 #: the nodes of the region's disc (pi (R / h)^2): past either, no atlas (the LU of a composite of
 #: 249 charts and 265,358 unknowns on a finger's root at 65 nodes took minutes).
-MAX_CHARTS = 48
-MAX_NODES_PER_DISC = 12.0
+MAX_CHARTS = 64
+MAX_NODES_PER_DISC = 24.0
 
 
 def one_chart_reason(proxy: ProxyGrid | None, requested: str, error: Exception | None = None) -> str | None:
