@@ -10,32 +10,20 @@ def tube(radius: float = 0.25, length: float = 4.0, around: int = 40) -> tuple[n
     """A closed tube along z: ``around`` vertices round each ring, rings spaced like the edges
     round them and staggered by half a step (near-equilateral triangles), each end capped by a fan
     to its centre; outward winding. (vertices, faces)."""
-    step = 2 * np.pi * radius / around
-    rings = int(round(length / step)) + 1
-    theta = np.arange(around)[:, None] * 2 * np.pi / around + (np.arange(rings)[None, :] % 2) * np.pi / around
-    z = np.broadcast_to(np.linspace(-length / 2, length / 2, rings)[None, :], theta.shape)
-    v = np.column_stack([radius * np.cos(theta).ravel(), radius * np.sin(theta).ravel(), z.ravel()])
-    idx = np.arange(around * rings).reshape(around, rings)
-    nxt = np.roll(idx, -1, axis=0)
-    a, b, c, d = idx[:, :-1], nxt[:, :-1], nxt[:, 1:], idx[:, 1:]
-    # odd rings are turned half a step forward: split each quad along the shorter diagonal
-    even = (np.arange(rings - 1) % 2 == 0)[None, :].repeat(around, axis=0)
-    t1 = np.where(even[..., None], np.stack([a, b, d], -1), np.stack([a, b, c], -1)).reshape(-1, 3)
-    t2 = np.where(even[..., None], np.stack([b, c, d], -1), np.stack([a, c, d], -1)).reshape(-1, 3)
-    low, high = len(v), len(v) + 1
-    v = np.vstack([v, [0.0, 0.0, -length / 2], [0.0, 0.0, length / 2]])
-    cap0 = np.stack([idx[:, 0], np.full(around, low), nxt[:, 0]], -1)
-    cap1 = np.stack([idx[:, -1], nxt[:, -1], np.full(around, high)], -1)
-    f = np.concatenate([t1, t2, cap0, cap1])
+    rings = int(round(length / (2 * np.pi * radius / around))) + 1
+    v, f = rings_surface(np.full(rings, radius), np.linspace(-length / 2, length / 2, rings), around,
+                         tip=length / 2, base=-length / 2)
     return v, _outward(v, f)
 
 
-def rings_surface(radius: np.ndarray, z: np.ndarray, around: int, tip: float | None = None):
+def rings_surface(radius: np.ndarray, z: np.ndarray, around: int, tip: float | None = None,
+                  base: float | None = None):
     """A surface of revolution about z through rings (radius[k], z[k]), ``around`` vertices each,
-    consecutive rings joined by strips of triangles (each ring turned half a step from the last),
-    closed by a fan to the point (0, 0, tip) after the last ring when ``tip`` is given. The first
-    ring is an open border. Faces wound with normals away from the axis side the rings face
-    (outward for a finger on a plane, upward on the plane). (vertices, faces)."""
+    consecutive rings joined by strips of triangles (each ring turned half a step from the last, each
+    quad split along its shorter diagonal), closed by a fan to the point (0, 0, base) before the
+    first ring and to (0, 0, tip) after the last when given (those points numbered after the
+    rings', base first); an end not closed is an open border. Faces as the strips make them (the
+    callers wind them). (vertices, faces)."""
     rings = len(radius)
     theta = np.arange(around)[:, None] * 2 * np.pi / around + (np.arange(rings)[None, :] % 2) * np.pi / around
     v = np.column_stack([(radius[None, :] * np.cos(theta)).ravel(), (radius[None, :] * np.sin(theta)).ravel(),
@@ -46,12 +34,14 @@ def rings_surface(radius: np.ndarray, z: np.ndarray, around: int, tip: float | N
     even = (np.arange(rings - 1) % 2 == 0)[None, :].repeat(around, axis=0)
     t1 = np.where(even[..., None], np.stack([a, b, d], -1), np.stack([a, b, c], -1)).reshape(-1, 3)
     t2 = np.where(even[..., None], np.stack([b, c, d], -1), np.stack([a, c, d], -1)).reshape(-1, 3)
-    f = np.concatenate([t1, t2])
+    f = [t1, t2]
+    if base is not None:
+        f.append(np.stack([idx[:, 0], np.full(around, len(v)), nxt[:, 0]], -1))
+        v = np.vstack([v, [0.0, 0.0, base]])
     if tip is not None:
-        top = len(v)
+        f.append(np.stack([idx[:, -1], nxt[:, -1], np.full(around, len(v))], -1))
         v = np.vstack([v, [0.0, 0.0, tip]])
-        f = np.concatenate([f, np.stack([idx[:, -1], nxt[:, -1], np.full(around, top)], -1)])
-    return v, f
+    return v, np.concatenate(f)
 
 
 def finger(radius: float = 0.25, height: float = 1.0, plane: float = 1.5, around: int = 48):
@@ -86,8 +76,6 @@ def _outward(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     """The faces wound so their normals point away from the z axis (or along it on the caps)."""
     c = v[f].mean(axis=1)
     n = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
-    out = c.copy()
-    out[np.abs(c[:, 0]) + np.abs(c[:, 1]) < 1e-12] = 0.0
     radial = np.column_stack([c[:, 0], c[:, 1], np.where(np.hypot(c[:, 0], c[:, 1]) < 1e-9, c[:, 2], 0.0)])
     flip = np.einsum("ij,ij->i", n, radial) < 0
     f = f.copy()

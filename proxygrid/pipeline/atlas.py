@@ -7,23 +7,24 @@ together, as the composite overlapping grids of Chesshire and Henshaw (1990).
 
 Charts (`cover`): seeds by farthest-point sampling in surface distance (Dijkstra along the edges of
 the cut piece) until every point lies within ``spacing`` of a seed; chart c is the faces whose
-corners all lie within ``spacing + margin`` of seed c, margin = ``OVERLAP_STEPS`` grid spacings (in
-(u,v), so times the chart's largest scale) plus the longest edge. Each surface point is owned by the
-chart of the nearest seed (the distances interpolated in its face), so it lies at least ``margin``
-inside its owner: the 13-point stencil of an owned node never reaches the chart's artificial edge.
-A chart must be a disc (one border loop, Euler characteristic 1), flattened by the requested map
-without fold or fallback, its scale sqrt(area 3D / area uv) within ``CHART_SCALE_BOUND`` over its
-faces; otherwise the spacing is halved (`build_atlas`), down to ``MIN_SPACING_STEPS`` grid steps.
-A tube gets charts around its circumference: a geodesic disc that wraps round it is not a disc.
+corners all lie within ``spacing + margin`` of seed c (the part joined to the seed), margin the larger
+of ``OVERLAP_STEPS`` grid spacings (times the charts' largest scale) plus the longest edge and
+``OVERLAP_SHARE`` of the spacing. A chart must be a disc (one border loop, Euler characteristic 1),
+flattened by the requested map (its own fallback allowed, never the mean-value embedding), its scale
+sqrt(area 3D / area uv) within ``CHART_SCALE_BOUND`` over its faces; otherwise the spacing is halved
+(`build_atlas`), down to ``MIN_SPACING_STEPS`` grid steps, within ``MAX_CHARTS`` charts and
+``MAX_NODES_PER_DISC`` discs' worth of unknowns. A tube gets charts around its circumference: a
+geodesic disc that wraps round it is not a disc.
 
-Coupling (`Atlas.system`): the active nodes of each chart that another chart owns are fringe nodes;
-each takes the bicubic (4 x 4 Lagrange) interpolation of its owner's node values at the same surface
-point (the node's face and barycentric coordinates in the cut piece, read in the owner's (u,v)), so
-interpolation is fourth order and the scheme stays second. The rows of owned nodes are each chart's
-own operator (`solver.assemble`, with its metric, its true edge at the sphere and the mesh's open
-borders, its load); the rows of fringe nodes say ``q - sum w q_donor = 0``. One sparse system holds
-the unknowns of all charts (`solve_static`). The transfer takes each vertex from the chart that owns
-it (`ProxyGrid.moved` of each chart is the vertices it owns).
+Coupling (`Atlas.system`): every active node of a chart discretizes the plate (its chart's own
+operator, `solver.assemble`, with its metric, its true edge at the sphere and the mesh's open borders,
+its load) except the fringe: the nodes of its outer band, ``FRINGE_STEPS`` grid spacings from its
+artificial edge, whose rows say ``q - sum w q_donor = 0``: the bicubic (4 x 4 Lagrange) interpolation
+at the same surface point (the node's face and barycentric coordinates in the cut piece, read in the
+donor's (u,v)) in the chart that samples the point finest among those holding it ``DONOR_STEPS``
+spacings inside their band (`_finest`), so donors are nodes their chart discretizes. One sparse system
+holds the unknowns of all charts (`solve_static`). The transfer takes each vertex from the chart that
+samples it finest the same way (`ProxyGrid.moved` of each chart).
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ from solver.operators import slope_load
 
 from .._errors import ProxygridError
 from ..registry import LAST_RESORT, PROJECTIONS
-from ..topology import border_edges, border_loops, compact, face_normals
+from ..topology import border_edges, border_loops, compact, edge_keys, face_normals
 from .cut import Cut
 from .flatten import flatten, orient_faces
 from .flatten.geometry import signed_areas
@@ -105,13 +106,15 @@ def one_chart_reason(proxy: ProxyGrid | None, requested: str, error: Exception |
 
 
 # ------------------------------------------------------------------ charts
+def _face_edges(faces: np.ndarray, n: int) -> np.ndarray:
+    """(3 f,) the key (`proxygrid.topology.edge_keys`) of each face's three sides, face by face."""
+    return edge_keys(faces.ravel(), np.roll(faces, -1, axis=1).ravel(), n)
+
+
 def _edge_graph(points: np.ndarray, faces: np.ndarray) -> sp.csr_matrix:
     """The faces' edges, each once, weighted by its 3D length (a zero length made tiny: kept)."""
     n = len(points)
-    a = faces.ravel()
-    b = np.roll(faces, -1, axis=1).ravel()
-    key = np.unique(np.minimum(a, b) * n + np.maximum(a, b))
-    lo, hi = np.divmod(key, n)
+    lo, hi = np.divmod(np.unique(_face_edges(faces, n)), n)
     w = np.linalg.norm(points[lo] - points[hi], axis=1)
     return sp.csr_matrix((np.maximum(w, 1e-300), (lo, hi)), shape=(n, n))
 
@@ -164,9 +167,10 @@ class Chart:
 
 
 def is_disc(faces: np.ndarray, n: int, points: np.ndarray) -> bool:
-    used = np.unique(faces)
-    edges = np.unique(np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1), axis=0)
-    if used.size - len(edges) + len(faces) != 1:
+    """Whether triangles over n points (at ``points``) form one disc: Euler characteristic 1 and one
+    border loop."""
+    edges = np.unique(_face_edges(faces, n))
+    if np.unique(faces).size - len(edges) + len(faces) != 1:
         return False
     border = border_edges(faces, n)
     if len(border) == 0:
@@ -220,10 +224,7 @@ def _seed_part(faces: np.ndarray, ids: np.ndarray, seed: int, n: int) -> np.ndar
     ball's faces may hold, besides its own disc, bits of its margin that wrap round a thin part
     (every point nearer to the seed than the spacing lies in the seed's own part)."""
     f = faces[ids]
-    a = f.ravel()
-    b = np.roll(f, -1, axis=1).ravel()
-    key = np.minimum(a, b) * n + np.maximum(a, b)
-    _, edge = np.unique(key, return_inverse=True)
+    _, edge = np.unique(_face_edges(f, n), return_inverse=True)
     face = np.repeat(np.arange(len(f)), 3)
     inc = sp.csr_matrix((np.ones(len(face)), (face, edge)))
     _, label = csgraph.connected_components(inc @ inc.T, directed=False)
@@ -323,10 +324,12 @@ class Atlas:
     ----------
     charts : list of ProxyGrid
         Each chart's grid; its ``moved`` the vertices it owns.
-    owned : list of (n_c,) bool
-        Per chart, over its active nodes (C order): those it owns (the others are fringe nodes).
+    discretized : list of (n_c,) bool
+        Per chart, over its active nodes (C order): those whose row is the plate's (the others,
+        its outer band, are fringe nodes).
     donor : list of (chart (f,) int, nodes (f, 16) int, weights (f, 16) float)
-        Per chart, for its fringe nodes in order: the owning chart, its nodes and their weights.
+        Per chart, for its fringe nodes in order: the donor chart, its nodes (-1 off its grid) and
+        their weights.
     why : str
         Why one chart could not serve.
     spacing : float
@@ -334,43 +337,45 @@ class Atlas:
     """
 
     charts: list[ProxyGrid]
-    owned: list[np.ndarray]
+    discretized: list[np.ndarray]
     donor: list[tuple[np.ndarray, np.ndarray, np.ndarray]]
     why: str
     spacing: float
-    fringe_share: float = 0.0
-    _ops: dict = field(default_factory=dict)
+    _ops: tuple | None = field(default=None, repr=False)
 
-    def operators(self, coefficients: Coefficients, slopes: Sequence[float]):
+    def operators(self, coefficients: Coefficients, slopes: Sequence[float]) -> list:
+        """Each chart's `solver.Operator`, assembled once per (coefficients, slopes)."""
         key = (coefficients, tuple(float(s) for s in slopes))
-        if key not in self._ops:
-            self._ops.clear()
-            self._ops[key] = [assemble(p.shape, p.h, coefficients, p.active, edge=p.edge_for(slopes), metric=p.metric)
-                              for p in self.charts]
-        return self._ops[key]
+        if self._ops is None or self._ops[0] != key:
+            self._ops = (key, [assemble(p.shape, p.h, coefficients, p.active, edge=p.edge_for(slopes),
+                                        metric=p.metric) for p in self.charts])
+        return self._ops[1]
 
     def system(self, coefficients: Coefficients, slopes: Sequence[float]) -> sp.csr_matrix:
         """The composite matrix: each chart's operator on the nodes it owns, interpolation rows
         ``q - sum w q_donor = 0`` on its fringe nodes; unknowns chart after chart."""
         ops = self.operators(coefficients, slopes)
         offsets = np.cumsum([0] + [op.index.size for op in ops])
+        unknown = []  # per chart: each grid node's unknown, -1 where fixed
+        for op in ops:
+            pos = np.full(int(np.prod(op.shape)), -1)
+            pos[op.index] = np.arange(op.index.size)
+            unknown.append(pos)
         rows, cols, vals = [], [], []
         for c, op in enumerate(ops):
             k = op.K.tocoo()
-            keep = self.owned[c][k.row]
+            keep = self.discretized[c][k.row]
             rows.append(k.row[keep] + offsets[c])
             cols.append(k.col[keep] + offsets[c])
             vals.append(k.data[keep])
-            fringe = np.flatnonzero(~self.owned[c]) + offsets[c]
+            fringe = np.flatnonzero(~self.discretized[c]) + offsets[c]
             rows.append(fringe)
             cols.append(fringe)
             vals.append(np.ones(fringe.size))
             chart, nodes, weights = self.donor[c]
             for j in np.unique(chart):
                 sel = chart == j
-                pos = np.full(int(np.prod(ops[j].shape)), -1)
-                pos[ops[j].index] = np.arange(ops[j].index.size)
-                at = np.where(nodes[sel] >= 0, pos[np.maximum(nodes[sel], 0)], -1)
+                at = np.where(nodes[sel] >= 0, unknown[j][np.maximum(nodes[sel], 0)], -1)
                 r = np.repeat(fringe[sel], 16).reshape(-1, 16)
                 ok = at >= 0
                 rows.append(r[ok])
@@ -381,13 +386,13 @@ class Atlas:
 
     def right_hand_side(self, loads: Sequence[np.ndarray], coefficients: Coefficients,
                         slopes: Sequence[float]) -> np.ndarray:
-        """(n, 3) the loads (and slope terms) on the owned nodes, zero on the fringe ones."""
+        """(n, 3) the loads (and slope terms) on the discretized nodes, zero on the fringe ones."""
         ops = self.operators(coefficients, slopes)
         parts = []
         for c, (op, proxy, load) in enumerate(zip(ops, self.charts, loads, strict=True)):
             f = load.reshape(-1, 3)[op.index] + slope_load(op, proxy.h, coefficients, np.asarray(slopes, float),
                                                            proxy.normal, 3)
-            f[~self.owned[c]] = 0.0
+            f[~self.discretized[c]] = 0.0
             parts.append(f)
         return np.concatenate(parts)
 
@@ -423,10 +428,10 @@ def _finest(d: np.ndarray, cov: Cover, scale: np.ndarray) -> np.ndarray:
     return np.where(deep.any(axis=0), best, np.argmin(d, axis=0))
 
 
-def _node_owner(c: int, proxy: ProxyGrid, cov: Cover, member: np.ndarray, charts: Sequence[Chart]):
-    """For the chart's active nodes (C order): the chart owning each one's surface point (the
-    nearest seed, distances interpolated in the point's face, among the charts holding that face)
-    and the point's (u,v) in its owner."""
+def _node_donor(c: int, proxy: ProxyGrid, cov: Cover, member: np.ndarray, charts: Sequence[Chart]):
+    """For chart c's active nodes (C order): c where the node discretizes the plate, else (its outer
+    band) the donor chart of its surface point (`_finest`, the distances from the seeds interpolated
+    in the point's face, among the charts holding that face); and the point's (u,v) in that chart."""
     chart = charts[c]
     act = np.flatnonzero(proxy.active.ravel())
     loc = proxy.node_location
@@ -459,7 +464,7 @@ def build_atlas(cut: Cut, states: Sequence[Any], *, projection: str, u_axis: Any
     spacing, reason = radius, "no charts"
     grow = 1.0
     while spacing >= MIN_SPACING_STEPS * h * (1 - 1e-9):
-        out = _at_spacing(cut, states, projection, u_axis, h, why, start, spacing, longest, grow)
+        out = _at_spacing(cut, states, projection, u_axis, (h, radius), why, start, spacing, longest, grow)
         if isinstance(out, Atlas):
             return out
         reason, grow = out
@@ -467,10 +472,12 @@ def build_atlas(cut: Cut, states: Sequence[Any], *, projection: str, u_axis: Any
     return reason
 
 
-def _at_spacing(cut: Cut, states: Sequence[Any], projection: str, u_axis: Any, h: float, why: str, start: int,
-                spacing: float, longest: float, grow: float) -> Atlas | tuple[str, float]:
-    """The atlas at one seed spacing, or (why not, the scale reached). The overlap is widened while a
-    chart's (u,v) is shorter than its surface (scale ``grow`` > 1), at most ``WIDENINGS`` times."""
+def _at_spacing(cut: Cut, states: Sequence[Any], projection: str, u_axis: Any, sizes: tuple[float, float], why: str,
+                start: int, spacing: float, longest: float, grow: float) -> Atlas | tuple[str, float]:
+    """The atlas at one seed spacing, or (why not, the scale reached); ``sizes``: the grid spacing h
+    and the region's radius. The overlap is widened while a chart's (u,v) is shorter than its
+    surface (scale ``grow`` > 1), at most ``WIDENINGS`` times."""
+    h, radius = sizes
     for _ in range(WIDENINGS):
         margin = max(OVERLAP_STEPS * h * grow + longest, OVERLAP_SHARE * spacing)
         band = FRINGE_STEPS * h * grow + longest
@@ -482,8 +489,7 @@ def _at_spacing(cut: Cut, states: Sequence[Any], projection: str, u_axis: Any, h
         if need <= grow * (1 + 1e-9):
             atlas = _couple(cut, cov, charts, states, h, why)
             nodes = sum(int(p.active.sum()) for p in atlas.charts)
-            disc = math.pi * (max(float(s.deform_radius) for s in states) / h) ** 2
-            if nodes > MAX_NODES_PER_DISC * disc:
+            if nodes > MAX_NODES_PER_DISC * math.pi * (radius / h) ** 2:
                 return f"at seed spacing {spacing:.3g}: {len(charts)} charts would hold {nodes} unknowns", grow
             return atlas
         grow = need
@@ -491,28 +497,24 @@ def _at_spacing(cut: Cut, states: Sequence[Any], projection: str, u_axis: Any, h
 
 
 def _couple(cut: Cut, cov: Cover, charts: list[Chart], states: Sequence[Any], h: float, why: str) -> Atlas:
-    """Grids, owners and fringe donors for a set of charts (`build_atlas`)."""
+    """Grids, fringes and their donors, and the vertices' charts, for a set of charts (`build_atlas`)."""
     member = np.zeros((len(charts), len(cut.faces)), dtype=bool)
     for c, ch in enumerate(charts):
         member[c, ch.faces] = True
     proxies = [chart_grid(cut, ch, h, states) for ch in charts]
-    owned, donor, fringe = [], [], 0
+    discretized, donor = [], []
     for c, proxy in enumerate(proxies):
-        owner, uv = _node_owner(c, proxy, cov, member, charts)
-        mine = owner == c
-        owned.append(mine)
-        fringe += int((~mine).sum())
-        nodes = np.zeros((0, 16), dtype=np.int64)
-        weights = np.zeros((0, 16))
-        if (~mine).any():
-            parts = [bicubic(proxies[j].grid, uv[~mine][owner[~mine] == j]) for j in range(len(charts))]
-            order = np.argsort(owner[~mine], kind="stable")
-            nodes = np.concatenate([p[0] for p in parts])[np.argsort(order, kind="stable")]
-            weights = np.concatenate([p[1] for p in parts])[np.argsort(order, kind="stable")]
-        donor.append((owner[~mine], nodes, weights))
+        owner, uv = _node_donor(c, proxy, cov, member, charts)
+        fringe = owner != c
+        discretized.append(~fringe)
+        nodes = np.zeros((int(fringe.sum()), 16), dtype=np.int64)
+        weights = np.zeros((len(nodes), 16))
+        for j in np.unique(owner[fringe]):  # a pass per donor chart
+            sel = owner[fringe] == j
+            nodes[sel], weights[sel] = bicubic(proxies[j].grid, uv[fringe][sel])
+        donor.append((owner[fringe], nodes, weights))
     _own_vertices(cut, cov, member, charts, proxies)
-    total = sum(int(p.active.sum()) for p in proxies)
-    return Atlas(proxies, owned, donor, why, cov.spacing, fringe / max(total, 1))
+    return Atlas(proxies, discretized, donor, why, cov.spacing)
 
 
 def _own_vertices(cut: Cut, cov: Cover, member: np.ndarray, charts: Sequence[Chart],

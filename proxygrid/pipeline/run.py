@@ -219,8 +219,8 @@ def _solve_alone(prep: PreparedMesh, piece: Piece, selection: Any, states: Seque
         # a disc that folds under every map is split where it turns over (a flap folded onto the
         # surface under it follows it); a piece that is no disc (a tube) gets an atlas
         parts = split_at_folds(prep, piece, anchor_of(states, selection.shapes)) if may_split else []
-        disc = cut is not None and is_disc(cut.faces, len(cut.points), cut.points)
-        if isinstance(err, FoldError) and parts and disc:
+        if isinstance(err, FoldError) and parts and cut is not None and is_disc(cut.faces, len(cut.points),
+                                                                                cut.points):
             return parts
         charts = _atlas_for(prep, cut, None, err, states, options, timings, atlas) if atlas and not square else None
         if charts is not None:
@@ -242,7 +242,7 @@ def _atlas_for(prep: PreparedMesh, cut: Any, proxy: ProxyGrid | None, err: Excep
                options: GridOptions, timings: dict[str, float] | None, said: tuple[DeformReport, str]) -> Atlas | None:
     """The atlas of a piece one map cannot hold (None: one chart serves, or no atlas could be made,
     which is said in the report ``said[0]`` of the forces ``said[1]``; an atlas made is listed there)."""
-    if cut is None or cut.split is None and proxy is None:
+    if cut is None or (cut.split is None and proxy is None):
         return None
     why = one_chart_reason(proxy, options.projection, err)
     if why is None:
@@ -406,7 +406,8 @@ def static_path(
 def _static_atlas(prep: PreparedMesh, atlas: Atlas, states: Sequence[Any], labels: Sequence[int],
                   coefficients: Coefficients, slopes: Sequence[float], ids: np.ndarray, values: np.ndarray,
                   report: DeformReport, result: StaticResult) -> None:
-    """The static solution on an atlas's charts, all at once, each vertex from the chart owning it."""
+    """The static solution on an atlas's charts, all at once, each vertex from the chart that holds it
+    (`proxygrid.pipeline.atlas`)."""
     loads = [p.load(states) for p in atlas.charts]
     report.grids.extend(atlas.charts)
     result.grids.extend(atlas.charts)
